@@ -1,0 +1,1 @@
+# Benchmarks are programs, not tests; `ferroclimb bench ...` runs the ones the issues name.

@@ -1,0 +1,3 @@
+ferroclimb_add_part(core
+  PUBLIC_DEPS Eigen3::Eigen
+  PRIVATE_DEPS yaml-cpp)

@@ -1,0 +1,112 @@
+#pragma once
+// The robot model: every number of the reference robot (docs/ROBOT.md), loaded strictly from config/magnecko.yaml, with
+// the leg kinematics, the adhesion model of the EPM feet and the composite rigid body at the default stance.
+
+#include <Eigen/Geometry>
+#include <array>
+#include <map>
+#include <string>
+
+#include "ferroclimb/core/leg_kinematics.h"
+#include "ferroclimb/core/legs.h"
+#include "ferroclimb/core/surface.h"
+
+namespace ferroclimb {
+
+/// Electro-permanent-magnet foot (OpenGrab EPM v3 with a friction ring).
+struct MagnetParams {
+  double switch_on_s = 0.18;
+  double switch_off_s = 0.35;
+  int pulses_for_full_force = 2;
+  double max_adhesion_N = 380.0;  ///< on flat S235JR steel, bare magnet
+  double normal_hold_N = 280.0;   ///< with the friction ring: normal pull the foot holds
+  double lateral_hold_N = 160.0;  ///< with the friction ring: shear the foot holds at normal_hold_N
+  double status_period_s = 0.5;
+  int dronecan_command_id = 1070;
+  int dronecan_status_id = 1071;
+  /// Friction coefficient of the foot's ring on steel: lateral_hold_N / normal_hold_N.
+  double friction_coefficient() const { return lateral_hold_N / normal_hold_N; }
+};
+
+/// How well the magnet holds on a surface: a factor 0..1 of normal_hold_N per material and per condition, and the fall
+/// of EPM force with air gap (from roughness) and with the foot's tilt relative to the surface.
+struct AdhesionModel {
+  std::map<Material, double> material_factor;
+  std::map<Condition, double> condition_factor;
+  /// Force falls as exp(-gap / gap_decay_m) with the mean air gap between magnet face and steel.
+  double gap_decay_m = 0.0005;
+  /// Residual tilt of the foot face on the patch (from non-flatness) reduces contact: cos(tilt)^tilt_exponent.
+  double tilt_exponent = 4.0;
+
+  /// Factor for a clean, flat patch of `material`, optionally with a `condition` on it.
+  double factor(Material material, const Condition* condition = nullptr) const;
+  /// Factor for a patch with measured roughness (RMS of residuals, m) and residual tilt (rad), on top of factor().
+  double patchFactor(double material_condition_factor, double roughness_rms_m, double tilt_rad) const;
+};
+
+struct ActuatorParams {
+  double peak_torque_Nm = 40.0;
+  double max_speed_rad_s = 100.0 * 2.0 * 3.14159265358979323846 / 60.0;
+  double gear_ratio = 18.0;
+  double mass_kg = 0.51;
+};
+
+/// Mass properties of the single rigid body used by the MPC, at a given stance.
+struct RigidBodyProperties {
+  double mass_kg = 0.0;
+  Eigen::Vector3d com_base = Eigen::Vector3d::Zero();        ///< centre of mass in the base frame
+  Eigen::Matrix3d inertia_com_base = Eigen::Matrix3d::Zero();  ///< about the CoM, base axes
+};
+
+class RobotModel {
+ public:
+  /// Loads config/magnecko.yaml (or any file of that format). Throws InputError on any problem.
+  static RobotModel load(const std::string& path);
+
+  const std::string& name() const { return name_; }
+  const LegKinematics& leg(Leg leg) const { return legs_[index(leg)]; }
+  const LegGeometry& legGeometry() const { return leg_geometry_; }
+  const MagnetParams& magnet() const { return magnet_; }
+  const AdhesionModel& adhesion() const { return adhesion_; }
+  const ActuatorParams& actuator() const { return actuator_; }
+
+  double totalMass_kg() const;
+  double bodyMass_kg() const { return body_mass_kg_; }
+  const Eigen::Vector3d& bodySize_m() const { return body_size_m_; }
+  /// Height of the base origin (the plane of the hip joints) above the surface at the nominal stance.
+  double nominalHeight_m() const { return nominal_height_m_; }
+  /// Nominal foot contact points in the base frame, on the surface plane z = -nominalHeight_m().
+  std::array<Eigen::Vector3d, kNumLegs> nominalFeet_base() const;
+  /// Joint angles of the nominal stance on a flat surface (insect posture), [leg][joint].
+  std::array<Eigen::Vector3d, kNumLegs> nominalJoints() const;
+
+  /// Composite mass, CoM and inertia of body, legs and feet with the legs at `q` ([leg] = hip yaw, hip pitch, knee)
+  /// and every foot's axis along `n_base` (the surface normal in the base frame).
+  RigidBodyProperties rigidBody(const std::array<Eigen::Vector3d, kNumLegs>& q,
+                                const Eigen::Vector3d& n_base = Eigen::Vector3d::UnitZ()) const;
+  /// rigidBody() at the nominal stance.
+  RigidBodyProperties rigidBodyAtNominalStance() const;
+
+  /// Mounting pose of the front depth camera (optical frame) on the body.
+  const Eigen::Isometry3d& T_base_camera() const { return T_base_camera_; }
+  /// Camera configuration file named by the robot configuration, resolved relative to it.
+  const std::string& cameraConfigPath() const { return camera_config_path_; }
+
+ private:
+  std::string name_;
+  LegGeometry leg_geometry_;
+  std::array<LegKinematics, kNumLegs> legs_;
+  MagnetParams magnet_;
+  AdhesionModel adhesion_;
+  ActuatorParams actuator_;
+  double body_mass_kg_ = 0.0;
+  Eigen::Vector3d body_size_m_ = Eigen::Vector3d::Zero();
+  double leg_link_mass_kg_ = 0.0;
+  double foot_mass_kg_ = 0.0;
+  double nominal_height_m_ = 0.0;
+  Eigen::Vector2d nominal_stance_m_ = Eigen::Vector2d::Zero();
+  Eigen::Isometry3d T_base_camera_ = Eigen::Isometry3d::Identity();
+  std::string camera_config_path_;
+};
+
+}  // namespace ferroclimb

@@ -1,0 +1,1 @@
+ferroclimb_add_part(drivers PUBLIC_DEPS ferroclimb::core Threads::Threads)

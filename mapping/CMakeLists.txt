@@ -1,0 +1,1 @@
+ferroclimb_add_part(mapping PUBLIC_DEPS ferroclimb::core ferroclimb::perception PRIVATE_DEPS ferroclimb_third_party_octomap)

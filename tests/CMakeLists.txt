@@ -1,0 +1,25 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# ferroclimb_add_tests(PART LIBS ...): one GoogleTest executable per part, built from tests/PART/*_test.cpp, every test
+# registered with ctest under the label `unit` (tests whose name starts with Regression get `regression`).
+function(ferroclimb_add_tests part)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/*_test.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  set(name test_${part})
+  add_executable(${name} ${sources})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE FERROCLIMB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    FERROCLIMB_BINARY_DIR="${CMAKE_BINARY_DIR}" FERROCLIMB_PROGRAM="$<TARGET_FILE:ferroclimb>")
+  add_dependencies(${name} ferroclimb)
+  gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 120)
+endfunction()
+
+ferroclimb_add_tests(core LIBS ferroclimb::core)
+ferroclimb_add_tests(datasets LIBS ferroclimb::datasets)
+ferroclimb_add_tests(sim LIBS ferroclimb::sim ferroclimb::datasets)
+ferroclimb_add_tests(apps LIBS ferroclimb::core nlohmann_json::nlohmann_json)
