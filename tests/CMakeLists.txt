@@ -15,7 +15,9 @@ function(ferroclimb_add_tests part)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE FERROCLIMB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     FERROCLIMB_BINARY_DIR="${CMAKE_BINARY_DIR}" FERROCLIMB_PROGRAM="$<TARGET_FILE:ferroclimb>")
-  add_dependencies(${name} ferroclimb)
+  if(part STREQUAL "apps")
+    add_dependencies(${name} ferroclimb)  # these tests run the program
+  endif()
   gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 120)
 endfunction()
 

@@ -13,7 +13,9 @@ const std::vector<std::string>& conditionNames() {
   return names;
 }
 
-std::string toString(Material material) { return materialNames().at(static_cast<size_t>(material)); }
+std::string toString(Material material) {
+  return materialNames().at(static_cast<size_t>(material));
+}
 std::string toString(Condition condition) {
   return conditionNames().at(static_cast<size_t>(condition));
 }

@@ -40,8 +40,12 @@ YamlObject YamlObject::parse(const std::string& text, const std::string& source)
 }
 
 YamlObject::YamlObject(const YAML::Node& node, std::string source, std::string path)
-    : node_(std::make_unique<YAML::Node>(node)), source_(std::move(source)), path_(std::move(path)) {
-  if (!node_->IsMap()) throw InputError(source_ + ": " + (path_.empty() ? "top level" : path_) + ": must be a mapping");
+    : node_(std::make_unique<YAML::Node>(node)),
+      source_(std::move(source)),
+      path_(std::move(path)) {
+  if (!node_->IsMap())
+    throw InputError(source_ + ": " + (path_.empty() ? "top level" : path_) +
+                     ": must be a mapping");
 }
 
 YamlObject::YamlObject(const YamlObject& other)
@@ -178,7 +182,8 @@ std::string YamlObject::getString(const std::string& key, const std::string& fal
   return getString(key);
 }
 
-std::string YamlObject::getChoice(const std::string& key, const std::vector<std::string>& allowed) const {
+std::string YamlObject::getChoice(const std::string& key,
+                                  const std::vector<std::string>& allowed) const {
   const std::string value = getString(key);
   for (const auto& a : allowed) {
     if (a == value) return value;
@@ -186,7 +191,8 @@ std::string YamlObject::getChoice(const std::string& key, const std::vector<std:
   fail(key, "unknown value '" + value + "' (expected " + join(allowed) + ")");
 }
 
-std::vector<double> YamlObject::getDoubles(const std::string& key, std::optional<size_t> size) const {
+std::vector<double> YamlObject::getDoubles(const std::string& key,
+                                           std::optional<size_t> size) const {
   const YAML::Node n = child(key);
   if (!n.IsSequence()) fail(key, "must be a list of numbers");
   if (size && n.size() != *size) {
@@ -212,7 +218,8 @@ Eigen::Vector3d YamlObject::getVector3(const std::string& key) const {
   return {v[0], v[1], v[2]};
 }
 
-Eigen::Vector3d YamlObject::getVector3(const std::string& key, const Eigen::Vector3d& fallback) const {
+Eigen::Vector3d YamlObject::getVector3(const std::string& key,
+                                       const Eigen::Vector3d& fallback) const {
   if (!has(key)) {
     used_.insert(key);
     return fallback;
@@ -243,14 +250,16 @@ std::vector<YamlObject> YamlObject::getObjectList(const std::string& key) const 
   return out;
 }
 
-std::vector<std::pair<std::string, YamlObject>> YamlObject::getObjectMap(const std::string& key) const {
+std::vector<std::pair<std::string, YamlObject>> YamlObject::getObjectMap(
+    const std::string& key) const {
   const YAML::Node n = child(key);
   if (!n.IsMap()) fail(key, "must be a mapping of names to mappings");
   std::vector<std::pair<std::string, YamlObject>> out;
   for (const auto& item : n) {
     const std::string name = item.first.as<std::string>();
     const std::string path = where(key) + "." + name;
-    if (!item.second.IsMap()) throw InputError(source_ + ": " + path + ": must be a mapping of keys");
+    if (!item.second.IsMap())
+      throw InputError(source_ + ": " + path + ": must be a mapping of keys");
     out.emplace_back(name, YamlObject(item.second, source_, path));
   }
   return out;

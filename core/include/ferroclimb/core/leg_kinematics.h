@@ -1,14 +1,16 @@
 #pragma once
-// Kinematics of one insect-style 3-DOF leg: hip yaw (axis = base z), hip pitch and knee (parallel axes, horizontal in
-// the leg's plane), then a passive 3-DOF ankle and a magnet-faced foot.
+// Kinematics of one insect-style 3-DOF leg: hip yaw (axis = base z), hip pitch and knee (parallel
+// axes, horizontal in the leg's plane), then a passive 3-DOF ankle and a magnet-faced foot.
 //
-// Joint convention. q = (hip yaw, hip pitch, knee). At q = 0 the leg points straight out along the hip's zero-yaw
-// direction, level with the base plane. Hip pitch and knee rotate about the leg plane's y axis (y = z_base × x_leg), so
-// a positive angle turns the link downward. The insect posture lifts the femur (hip pitch < 0) and folds the tibia down
-// (knee > 0): the knee sits above the hip.
+// Joint convention. q = (hip yaw, hip pitch, knee). At q = 0 the leg points straight out along the
+// hip's zero-yaw direction, level with the base plane. Hip pitch and knee rotate about the leg
+// plane's y axis (y = z_base × x_leg), so a positive angle turns the link downward. The insect
+// posture lifts the femur (hip pitch < 0) and folds the tibia down (knee > 0): the knee sits above
+// the hip.
 //
-// Positions are of the ankle centre unless a name says foot: the magnet face sits foot_length_m from the ankle centre
-// along -n, where n is the surface normal (out of the steel), because the passive ankle aligns the foot with the surface.
+// Positions are of the ankle centre unless a name says foot: the magnet face sits foot_length_m
+// from the ankle centre along -n, where n is the surface normal (out of the steel), because the
+// passive ankle aligns the foot with the surface.
 
 #include <Eigen/Core>
 #include <string>
@@ -25,12 +27,13 @@ struct JointLimits {
 
 /// Dimensions shared by the four identical legs.
 struct LegGeometry {
-  double coxa_length_m = 0.07;   ///< hip yaw axis to hip pitch axis
-  double femur_length_m = 0.20;  ///< hip pitch to knee
-  double tibia_length_m = 0.20;  ///< knee to ankle centre
-  double foot_length_m = 0.06;   ///< ankle centre to magnet face
-  double ankle_tilt_limit_rad = 0.7853981633974483;  ///< ±45° of the universal joint
+  double coxa_length_m = 0.07;                          ///< hip yaw axis to hip pitch axis
+  double femur_length_m = 0.20;                         ///< hip pitch to knee
+  double tibia_length_m = 0.20;                         ///< knee to ankle centre
+  double foot_length_m = 0.06;                          ///< ankle centre to magnet face
+  double ankle_tilt_limit_rad = 0.7853981633974483;     ///< ±45° of the universal joint
   double ankle_bearing_limit_rad = 1.5707963267948966;  ///< ±90° of the bearing
+  double ankle_centring_stiffness_Nm_per_rad = 0.5;  ///< springs that re-centre the foot in swing
   JointLimits limits;
 };
 
@@ -44,22 +47,24 @@ std::string toString(IkStatus status);
 
 struct IkSolution {
   Eigen::Vector3d q = Eigen::Vector3d::Zero();
-  bool knee_up = true;        ///< the insect branch
-  bool reach_over = false;    ///< yaw turned by π, leg reaching back over the hip
+  bool knee_up = true;      ///< the insect branch
+  bool reach_over = false;  ///< yaw turned by π, leg reaching back over the hip
   bool within_limits = false;
 };
 
 struct IkResult {
   IkStatus status = IkStatus::kUnreachable;
   Eigen::Vector3d q = Eigen::Vector3d::Zero();  ///< the chosen solution (valid when status == kOk)
-  std::vector<IkSolution> solutions;            ///< every branch that reaches the target, in or out of limits
+  std::vector<IkSolution> solutions;  ///< every branch that reaches the target, in or out of limits
 };
 
 class LegKinematics {
  public:
   LegKinematics() = default;
-  /// `p_base_hip`: hip yaw axis in the base frame (on the base plane); `zero_yaw_rad`: direction of the leg at q1 = 0.
-  LegKinematics(const LegGeometry& geometry, const Eigen::Vector3d& p_base_hip, double zero_yaw_rad);
+  /// `p_base_hip`: hip yaw axis in the base frame (on the base plane); `zero_yaw_rad`: direction of
+  /// the leg at q1 = 0.
+  LegKinematics(const LegGeometry& geometry, const Eigen::Vector3d& p_base_hip,
+                double zero_yaw_rad);
 
   const LegGeometry& geometry() const { return geometry_; }
   const Eigen::Vector3d& p_base_hip() const { return p_base_hip_; }
@@ -67,7 +72,8 @@ class LegKinematics {
 
   /// Ankle centre in the base frame.
   Eigen::Vector3d ankle_base(const Eigen::Vector3d& q) const;
-  /// Knee and hip pitch joint positions in the base frame (for drawing, collision and mass distribution).
+  /// Knee and hip pitch joint positions in the base frame (for drawing, collision and mass
+  /// distribution).
   Eigen::Vector3d hipPitch_base(const Eigen::Vector3d& q) const;
   Eigen::Vector3d knee_base(const Eigen::Vector3d& q) const;
   /// Magnet face centre for a foot flat on a surface of normal n_base.
@@ -75,17 +81,19 @@ class LegKinematics {
   /// d ankle_base / d q.
   Eigen::Matrix3d jacobian(const Eigen::Vector3d& q) const;
 
-  /// Every closed-form branch for an ankle target; chooses the insect posture (knee up, no reach-over) within limits,
-  /// else any branch within limits. Never clamps: an out-of-limit or unreachable target is reported as such.
+  /// Every closed-form branch for an ankle target; chooses the insect posture (knee up, no
+  /// reach-over) within limits, else any branch within limits. Never clamps: an out-of-limit or
+  /// unreachable target is reported as such.
   IkResult inverse(const Eigen::Vector3d& p_base_ankle) const;
-  /// IK for a foothold: the ankle sits foot_length_m above the contact point along the surface normal.
+  /// IK for a foothold: the ankle sits foot_length_m above the contact point along the surface
+  /// normal.
   IkResult inverseFoot(const Eigen::Vector3d& p_base_foot, const Eigen::Vector3d& n_base) const;
 
   bool withinLimits(const Eigen::Vector3d& q) const;
   /// Unit direction of the tibia (knee to ankle) in the base frame.
   Eigen::Vector3d tibiaDirection_base(const Eigen::Vector3d& q) const;
-  /// Tilt of the passive ankle: angle between the tibia's axis and the foot's axis (-n) when the foot lies flat on a
-  /// surface of normal n_base.
+  /// Tilt of the passive ankle: angle between the tibia's axis and the foot's axis (-n) when the
+  /// foot lies flat on a surface of normal n_base.
   double ankleTilt_rad(const Eigen::Vector3d& q, const Eigen::Vector3d& n_base) const;
   bool ankleTiltOk(const Eigen::Vector3d& q, const Eigen::Vector3d& n_base) const;
   /// Joint torques that produce the force f_base the foot exerts on the environment: τ = Jᵀ f.

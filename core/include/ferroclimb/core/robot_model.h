@@ -1,6 +1,7 @@
 #pragma once
-// The robot model: every number of the reference robot (docs/ROBOT.md), loaded strictly from config/magnecko.yaml, with
-// the leg kinematics, the adhesion model of the EPM feet and the composite rigid body at the default stance.
+// The robot model: every number of the reference robot (docs/ROBOT.md), loaded strictly from
+// config/magnecko.yaml, with the leg kinematics, the adhesion model of the EPM feet and the
+// composite rigid body at the default stance.
 
 #include <Eigen/Geometry>
 #include <array>
@@ -28,20 +29,24 @@ struct MagnetParams {
   double friction_coefficient() const { return lateral_hold_N / normal_hold_N; }
 };
 
-/// How well the magnet holds on a surface: a factor 0..1 of normal_hold_N per material and per condition, and the fall
-/// of EPM force with air gap (from roughness) and with the foot's tilt relative to the surface.
+/// How well the magnet holds on a surface: a factor 0..1 of normal_hold_N per material and per
+/// condition, and the fall of EPM force with air gap (from roughness) and with the foot's tilt
+/// relative to the surface.
 struct AdhesionModel {
   std::map<Material, double> material_factor;
   std::map<Condition, double> condition_factor;
   /// Force falls as exp(-gap / gap_decay_m) with the mean air gap between magnet face and steel.
   double gap_decay_m = 0.0005;
-  /// Residual tilt of the foot face on the patch (from non-flatness) reduces contact: cos(tilt)^tilt_exponent.
+  /// Residual tilt of the foot face on the patch (from non-flatness) reduces contact:
+  /// cos(tilt)^tilt_exponent.
   double tilt_exponent = 4.0;
 
   /// Factor for a clean, flat patch of `material`, optionally with a `condition` on it.
   double factor(Material material, const Condition* condition = nullptr) const;
-  /// Factor for a patch with measured roughness (RMS of residuals, m) and residual tilt (rad), on top of factor().
-  double patchFactor(double material_condition_factor, double roughness_rms_m, double tilt_rad) const;
+  /// Factor for a patch with measured roughness (RMS of residuals, m) and residual tilt (rad), on
+  /// top of factor().
+  double patchFactor(double material_condition_factor, double roughness_rms_m,
+                     double tilt_rad) const;
 };
 
 struct ActuatorParams {
@@ -49,12 +54,14 @@ struct ActuatorParams {
   double max_speed_rad_s = 100.0 * 2.0 * 3.14159265358979323846 / 60.0;
   double gear_ratio = 18.0;
   double mass_kg = 0.51;
+  double diameter_m = 0.074;
+  double length_m = 0.055;
 };
 
 /// Mass properties of the single rigid body used by the MPC, at a given stance.
 struct RigidBodyProperties {
   double mass_kg = 0.0;
-  Eigen::Vector3d com_base = Eigen::Vector3d::Zero();        ///< centre of mass in the base frame
+  Eigen::Vector3d com_base = Eigen::Vector3d::Zero();          ///< centre of mass in the base frame
   Eigen::Matrix3d inertia_com_base = Eigen::Matrix3d::Zero();  ///< about the CoM, base axes
 };
 
@@ -73,15 +80,16 @@ class RobotModel {
   double totalMass_kg() const;
   double bodyMass_kg() const { return body_mass_kg_; }
   const Eigen::Vector3d& bodySize_m() const { return body_size_m_; }
-  /// Height of the base origin (the plane of the hip joints) above the surface at the nominal stance.
+  /// Height of the base origin (the plane of the hip joints) above the surface at the nominal
+  /// stance.
   double nominalHeight_m() const { return nominal_height_m_; }
   /// Nominal foot contact points in the base frame, on the surface plane z = -nominalHeight_m().
   std::array<Eigen::Vector3d, kNumLegs> nominalFeet_base() const;
   /// Joint angles of the nominal stance on a flat surface (insect posture), [leg][joint].
   std::array<Eigen::Vector3d, kNumLegs> nominalJoints() const;
 
-  /// Composite mass, CoM and inertia of body, legs and feet with the legs at `q` ([leg] = hip yaw, hip pitch, knee)
-  /// and every foot's axis along `n_base` (the surface normal in the base frame).
+  /// Composite mass, CoM and inertia of body, legs and feet with the legs at `q` ([leg] = hip yaw,
+  /// hip pitch, knee) and every foot's axis along `n_base` (the surface normal in the base frame).
   RigidBodyProperties rigidBody(const std::array<Eigen::Vector3d, kNumLegs>& q,
                                 const Eigen::Vector3d& n_base = Eigen::Vector3d::UnitZ()) const;
   /// rigidBody() at the nominal stance.

@@ -1,5 +1,6 @@
 #pragma once
-// Surface materials and conditions, shared by scenes (what is there) and the robot model (how well a magnet holds on it).
+// Surface materials and conditions, shared by scenes (what is there) and the robot model (how well
+// a magnet holds on it).
 
 #include <optional>
 #include <string>

@@ -1,7 +1,8 @@
 #pragma once
-// Strict reading of YAML configuration and scene files. A YamlObject is one mapping of a file; every getter records the
-// key it read, and finish() rejects any key that was never read, so a misspelt key is an error, never a silent default.
-// Every error is an InputError whose message reads "FILE: PATH.TO.KEY: what is wrong".
+// Strict reading of YAML configuration and scene files. A YamlObject is one mapping of a file;
+// every getter records the key it read, and finish() rejects any key that was never read, so a
+// misspelt key is an error, never a silent default. Every error is an InputError whose message
+// reads "FILE: PATH.TO.KEY: what is wrong".
 
 #include <Eigen/Core>
 #include <memory>
@@ -18,7 +19,8 @@ namespace ferroclimb {
 
 class YamlObject {
  public:
-  /// Parses a file whose top level is a mapping. Throws InputError if it is missing, unreadable or not YAML.
+  /// Parses a file whose top level is a mapping. Throws InputError if it is missing, unreadable or
+  /// not YAML.
   static YamlObject loadFile(const std::string& path);
   /// Parses text; `source` names it in error messages.
   static YamlObject parse(const std::string& text, const std::string& source);
@@ -44,7 +46,8 @@ class YamlObject {
   std::string getString(const std::string& key, const std::string& fallback) const;
   /// One of `allowed`; the error lists them.
   std::string getChoice(const std::string& key, const std::vector<std::string>& allowed) const;
-  std::vector<double> getDoubles(const std::string& key, std::optional<size_t> size = std::nullopt) const;
+  std::vector<double> getDoubles(const std::string& key,
+                                 std::optional<size_t> size = std::nullopt) const;
   Eigen::Vector3d getVector3(const std::string& key) const;
   Eigen::Vector3d getVector3(const std::string& key, const Eigen::Vector3d& fallback) const;
   Eigen::Vector2d getVector2(const std::string& key) const;

@@ -1,0 +1,72 @@
+# Robot configuration of the reference robot: a 12-DOF insect-style magnetic climbing quadruped, after ETH Zürich's
+# Magnecko (Leuthard et al., "Magnecko: Design and Control of a Quadrupedal Magnetic Climbing Robot", arXiv 2504.13672).
+# (P) = published value. (A) = assumption: the paper's dimension drawing is not available, so these are chosen to be
+# consistent with the published masses, workspace and gait, and are meant to be changed.
+format: 1
+name: magnecko
+
+body:
+  mass_kg: 4.3                    # (A) body with battery, computer, IMU, camera and motor controllers
+  size_m: [0.30, 0.30, 0.10]      # (A) length, width, height
+  hip_offset_m: [0.13, 0.13]      # (A) hips at the corners (±x, ±y) in the base plane
+  hip_zero_yaw_deg: 45            # (A) each hip's zero yaw points diagonally outwards
+  nominal_height_m: 0.12          # (A) base plane (hip joints) above the surface at the nominal stance
+  nominal_stance_m: [0.62, 0.62]  # (A) feet on a square of this size at the nominal stance
+  total_mass_kg: 11.3             # (P) incl. battery; checked against the sum of the parts (1 %)
+
+leg:
+  coxa_length_m: 0.07             # (A) hip yaw axis to hip pitch axis
+  femur_length_m: 0.20            # (A)
+  tibia_length_m: 0.20            # (A) knee to ankle centre
+  foot_length_m: 0.06             # (A) ankle centre to magnet face
+  link_mass_kg: 0.02              # (A) femur + tibia structure, beyond the three actuators (leg total 1.55 kg)
+  foot_mass_kg: 0.2               # (A) passive ankle, EPM and friction ring
+  joint_limits_deg:               # (A) wide range of motion
+    hip_yaw: [-80, 80]
+    hip_pitch: [-100, 100]
+    knee: [-150, 150]
+  ankle:
+    tilt_limit_deg: 45            # (P) universal joint
+    bearing_limit_deg: 90         # (P) rotation bearing
+    centring_stiffness_Nm_per_rad: 0.5  # (A) springs re-centre the foot in swing
+
+actuator:                         # (P) maxon DT 50 M, single-stage compound planetary 18:1
+  peak_torque_Nm: 40
+  max_speed_rpm: 100
+  gear_ratio: 18
+  mass_kg: 0.51
+  diameter_m: 0.074
+  length_m: 0.055
+
+magnet:                           # (P) OpenGrab EPM v3, custom electronics, preloaded friction ring
+  switch_on_s: 0.18
+  switch_off_s: 0.35
+  pulses_for_full_force: 2
+  max_adhesion_N: 380             # bare magnet on flat S235JR steel
+  normal_hold_N: 280              # with the friction ring
+  lateral_hold_N: 160             # with the friction ring; friction coefficient = 160 / 280
+  status_period_s: 0.5            # uavcan.equipment.hardpoint.Status
+  dronecan_command_id: 1070       # uavcan.equipment.hardpoint.Command
+  dronecan_status_id: 1071
+
+adhesion:                         # (A) fraction of normal_hold_N per material and condition
+  materials:
+    steel: 1.0
+    painted_steel: 0.7            # coating is an air gap
+    stainless: 0.4                # austenitic grades are barely magnetic; ferritic ones hold
+    aluminium: 0.0
+    concrete: 0.0
+    wood: 0.0
+  conditions:
+    rust: 0.5
+    paint: 0.7
+    dirt: 0.6
+    crack: 0.3
+    weld_seam: 0.5
+  gap_decay_m: 0.0005             # EPM force ~ exp(-gap / gap_decay_m): 0.5 mm of gap costs 63 %
+  tilt_exponent: 4                # residual tilt of the face on the patch: cos(tilt)^4
+
+camera:                           # (P) Intel RealSense D435 on top of the body, front-facing
+  config: d435.yaml               # relative to this file
+  position_m: [0.16, 0.0, 0.08]   # (A) optical centre in the base frame
+  pitch_down_deg: 30              # (A) looking forward and down at the surface ahead
