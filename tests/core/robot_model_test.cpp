@@ -137,7 +137,9 @@ TEST(RobotModel, RejectsAdhesionFactorsOutsideZeroToOne) {
 TEST(RobotModel, RejectsLegsTooShortForTheNominalStance) {
   std::string text =
       std::regex_replace(readConfig(), std::regex("tibia_length_m: 0.20"), "tibia_length_m: 0.05");
-  EXPECT_NE(loadError(text).find("cannot reach its nominal foothold"), std::string::npos);
+  text = std::regex_replace(text, std::regex("femur_length_m: 0.20"), "femur_length_m: 0.05");
+  const std::string msg = loadError(text);
+  EXPECT_NE(msg.find("cannot reach its nominal foothold"), std::string::npos) << msg;
 }
 
 TEST(RobotModel, RejectsAMissingFile) {
