@@ -1,14 +1,15 @@
 #pragma once
-// The ferroclimb program's subcommands. Each add*Command registers one CLI11 subcommand whose callback does the work;
-// errors leave as InputError (exit 2) or RunError (exit 1) and main() reports them.
+// The ferroclimb program's subcommands. Each add*Command registers one CLI11 subcommand whose
+// callback does the work; errors leave as InputError (exit 2) or RunError (exit 1) and main()
+// reports them.
 
 #include <CLI/CLI.hpp>
 #include <string>
 
 namespace ferroclimb::apps {
 
-/// Where the program finds its stored data (config/, datasets/scenes/): the source tree for a build-tree binary,
-/// share/ferroclimb for an installed one, or $FERROCLIMB_DATA_DIR.
+/// Where the program finds its stored data (config/, datasets/scenes/): the source tree for a
+/// build-tree binary, share/ferroclimb for an installed one, or $FERROCLIMB_DATA_DIR.
 std::string dataDir();
 /// The default robot configuration file.
 std::string defaultRobotConfig();

@@ -12,7 +12,8 @@ namespace ferroclimb::apps {
 std::string dataDir() {
   if (const char* env = std::getenv("FERROCLIMB_DATA_DIR")) return env;
   namespace fs = std::filesystem;
-  if (fs::exists(fs::path(FERROCLIMB_SOURCE_DATA_DIR) / "config")) return FERROCLIMB_SOURCE_DATA_DIR;
+  if (fs::exists(fs::path(FERROCLIMB_SOURCE_DATA_DIR) / "config"))
+    return FERROCLIMB_SOURCE_DATA_DIR;
   return FERROCLIMB_INSTALL_DATA_DIR;
 }
 
@@ -29,7 +30,8 @@ std::string resolveScene(const std::string& scene) {
 }  // namespace ferroclimb::apps
 
 int main(int argc, char** argv) {
-  CLI::App app{"ferroclimb: perception, foothold planning and control for magnetic climbing quadrupeds"};
+  CLI::App app{
+      "ferroclimb: perception, foothold planning and control for magnetic climbing quadrupeds"};
   app.require_subcommand(1);
   ferroclimb::apps::addDatasetCommand(app);
   try {

@@ -25,3 +25,8 @@ ferroclimb_add_tests(core LIBS ferroclimb::core)
 ferroclimb_add_tests(datasets LIBS ferroclimb::datasets)
 ferroclimb_add_tests(sim LIBS ferroclimb::sim ferroclimb::datasets)
 ferroclimb_add_tests(apps LIBS ferroclimb::core nlohmann_json::nlohmann_json)
+
+# The install rule and the exported package config: a separate project builds against the installed tree.
+add_test(NAME Install.FindPackageFromAnotherProject
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(Install.FindPackageFromAnotherProject PROPERTIES LABELS install TIMEOUT 600 RUN_SERIAL ON)

@@ -1,6 +1,7 @@
 #pragma once
-// A scene: the steel structure the robot climbs (boxes and cylinders with materials and condition patches), with
-// named start stances and goals. Loaded strictly from the scene format of docs/FORMATS.md.
+// A scene: the steel structure the robot climbs (boxes and cylinders with materials and condition
+// patches), with named start stances and goals. Loaded strictly from the scene format of
+// docs/FORMATS.md.
 
 #include <Eigen/Geometry>
 #include <array>
@@ -13,7 +14,8 @@
 
 namespace ferroclimb {
 
-/// A region of reduced adhesion on a solid's surface: every surface point within radius_m of center_world.
+/// A region of reduced adhesion on a solid's surface: every surface point within radius_m of
+/// center_world.
 struct ConditionPatch {
   Eigen::Vector3d center_world = Eigen::Vector3d::Zero();
   double radius_m = 0.0;
@@ -22,8 +24,8 @@ struct ConditionPatch {
 
 enum class SolidShape { kBox, kCylinder };
 
-/// One solid of the structure. A box has full extents size_m along its local axes; a cylinder has its axis along
-/// its local z, centred on the origin of its frame.
+/// One solid of the structure. A box has full extents size_m along its local axes; a cylinder has
+/// its axis along its local z, centred on the origin of its frame.
 struct Solid {
   std::string name;
   SolidShape shape = SolidShape::kBox;
@@ -44,7 +46,8 @@ struct SceneStance {
   std::optional<std::array<Eigen::Vector3d, kNumLegs>> feet_world;
 };
 
-/// A named goal: a base position and the body's z axis there (pointing away from the surface it stands on).
+/// A named goal: a base position and the body's z axis there (pointing away from the surface it
+/// stands on).
 struct SceneGoal {
   std::string name;
   Eigen::Vector3d base_position_world = Eigen::Vector3d::Zero();
@@ -66,8 +69,9 @@ struct Scene {
   const SceneGoal* findGoal(const std::string& name) const;
 };
 
-/// Loads and validates a scene file. Throws InputError naming the file and the key on any problem: unknown key, wrong
-/// type, missing or non-positive size, negative radius, unknown material or condition, duplicate name, no stance.
+/// Loads and validates a scene file. Throws InputError naming the file and the key on any problem:
+/// unknown key, wrong type, missing or non-positive size, negative radius, unknown material or
+/// condition, duplicate name, no stance.
 Scene loadScene(const std::string& path);
 /// The same from text; `source` names it in messages.
 Scene parseScene(const std::string& yaml_text, const std::string& source);

@@ -1,6 +1,7 @@
 #pragma once
-// The scene as a triangle mesh with a CGAL AABB tree over it: ray casting (the simulated camera), closest point, and the
-// surface normal, material and condition at a point (the planner's checker). CGAL stays behind the implementation.
+// The scene as a triangle mesh with a CGAL AABB tree over it: ray casting (the simulated camera),
+// closest point, and the surface normal, material and condition at a point (the planner's checker).
+// CGAL stays behind the implementation.
 
 #include <Eigen/Core>
 #include <memory>
@@ -12,14 +13,15 @@
 
 namespace ferroclimb {
 
-/// The faces of a solid, as numbered in hits and labels. Box: 0 = +x, 1 = -x, 2 = +y, 3 = -y, 4 = +z, 5 = -z (local
-/// axes). Cylinder: 0 = side, 1 = +z cap, 2 = -z cap.
+/// The faces of a solid, as numbered in hits and labels. Box: 0 = +x, 1 = -x, 2 = +y, 3 = -y, 4 =
+/// +z, 5 = -z (local axes). Cylinder: 0 = side, 1 = +z cap, 2 = -z cap.
 int faceCount(SolidShape shape);
 
 /// What lies at a point of the structure's surface.
 struct SurfacePoint {
   Eigen::Vector3d point_world = Eigen::Vector3d::Zero();
-  /// Exact normal of the solid's face (for a cylinder's side the radial direction, not the facet's), out of the steel.
+  /// Exact normal of the solid's face (for a cylinder's side the radial direction, not the
+  /// facet's), out of the steel.
   Eigen::Vector3d normal_world = Eigen::Vector3d::UnitZ();
   int solid = -1;  ///< index into Scene::solids
   int face = -1;   ///< face of that solid, see faceCount()
@@ -32,14 +34,14 @@ struct RayHit {
   SurfacePoint surface;
 };
 
-/// One face of the scene as a surface primitive: a plane (box faces, cylinder caps) or a cylinder side. Used as ground
-/// truth for perception. Plane: n·p + d = 0 with n out of the steel.
+/// One face of the scene as a surface primitive: a plane (box faces, cylinder caps) or a cylinder
+/// side. Used as ground truth for perception. Plane: n·p + d = 0 with n out of the steel.
 struct SceneFace {
   int solid = -1;
   int face = -1;
   bool planar = true;
-  Eigen::Vector3d normal_world = Eigen::Vector3d::UnitZ();  ///< planar faces
-  double d = 0.0;                                          ///< planar faces
+  Eigen::Vector3d normal_world = Eigen::Vector3d::UnitZ();     ///< planar faces
+  double d = 0.0;                                              ///< planar faces
   Eigen::Vector3d axis_point_world = Eigen::Vector3d::Zero();  ///< cylinder sides
   Eigen::Vector3d axis_world = Eigen::Vector3d::UnitZ();       ///< cylinder sides
   double radius_m = 0.0;                                       ///< cylinder sides
@@ -48,7 +50,8 @@ struct SceneFace {
 
 class SceneMesh {
  public:
-  /// Tessellates every solid (cylinders with `cylinder_segments` facets around) and builds the AABB tree.
+  /// Tessellates every solid (cylinders with `cylinder_segments` facets around) and builds the AABB
+  /// tree.
   explicit SceneMesh(const Scene& scene, int cylinder_segments = 96);
   ~SceneMesh();
   SceneMesh(SceneMesh&&) noexcept;
@@ -56,9 +59,10 @@ class SceneMesh {
 
   const Scene& scene() const;
 
-  /// First intersection of the ray origin + t·direction, 0 < t <= max_range_m. `direction` need not be unit.
-  std::optional<RayHit> castRay(const Eigen::Vector3d& origin_world, const Eigen::Vector3d& direction_world,
-                                double max_range_m) const;
+  /// First intersection of the ray origin + t·direction, 0 < t <= max_range_m. `direction` need not
+  /// be unit.
+  std::optional<RayHit> castRay(const Eigen::Vector3d& origin_world,
+                                const Eigen::Vector3d& direction_world, double max_range_m) const;
   /// The closest point of the structure's surface to `p_world`.
   SurfacePoint closestPoint(const Eigen::Vector3d& p_world) const;
   /// Distance from `p_world` to the surface (unsigned).
