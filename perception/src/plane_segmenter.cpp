@@ -1,0 +1,409 @@
+#include "ferroclimb/perception/plane_segmenter.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+
+#include "ferroclimb/core/errors.h"
+#include "moments.h"
+#include "segment_geometry.h"
+
+namespace ferroclimb {
+
+using perception_internal::fitPlane;
+using perception_internal::Moments;
+using perception_internal::PlaneFit;
+
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+struct Cell {
+  Moments moments;
+  PlaneFit fit;
+  bool planar = false;
+  int region = -1;
+};
+
+struct Region {
+  Moments moments;
+  PlaneFit fit;
+  int cells = 0;
+  int parent = -1;  // union-find for merging
+};
+
+int findRoot(std::vector<Region>& regions, int i) {
+  while (regions[i].parent != i) {
+    regions[i].parent = regions[regions[i].parent].parent;
+    i = regions[i].parent;
+  }
+  return i;
+}
+
+}  // namespace
+
+struct PlaneSegmenter::Impl {
+  std::vector<Cell> cells;
+  std::vector<Region> regions;
+  std::vector<int> order;
+  std::vector<int> queue;
+  std::vector<Moments> pixel_moments;
+  std::vector<double> pixel_area;
+};
+
+PlaneSegmenter::PlaneSegmenter(const PlaneSegmenterConfig& config)
+    : config_(config), impl_(std::make_unique<Impl>()) {}
+
+PlaneSegmenter::~PlaneSegmenter() = default;
+
+PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& cloud) {
+  const auto t_start = Clock::now();
+  if (cloud.height <= 1 || cloud.width <= 1 ||
+      cloud.points.size() != size_t(cloud.width) * cloud.height) {
+    throw InputError("plane segmentation needs an organized cloud (width x height), got " +
+                     std::to_string(cloud.width) + " x " + std::to_string(cloud.height));
+  }
+  const PlaneSegmenterConfig& cfg = config_;
+  const int W = static_cast<int>(cloud.width), H = static_cast<int>(cloud.height);
+  const int cs = cfg.cell_size_px > 0 ? cfg.cell_size_px : std::max(4, W / 53);
+  const int CW = (W + cs - 1) / cs, CH = (H + cs - 1) / cs;
+  auto sigma = [&](double z) { return cfg.noise_a_m + cfg.noise_b_per_m * z * z; };
+
+  PlaneSegmentation out;
+  out.width = W;
+  out.height = H;
+  out.labels.assign(size_t(W) * H, -1);
+
+  // 1. Cell moments and cell planes.
+  auto t0 = Clock::now();
+  auto& cells = impl_->cells;
+  cells.assign(size_t(CW) * CH, Cell{});
+  const pcl::PointXYZ* pts = cloud.points.data();
+  for (int cy = 0; cy < CH; ++cy) {
+    const int v0 = cy * cs, v1 = std::min(H, v0 + cs);
+    for (int cx = 0; cx < CW; ++cx) {
+      const int u0 = cx * cs, u1 = std::min(W, u0 + cs);
+      // Accumulate in float relative to a reference point of the cell (its first valid pixel): the
+      // offsets are small, so single precision keeps sub-millimetre accuracy and the loop
+      // vectorises.
+      const pcl::PointXYZ* ref = nullptr;
+      for (int v = v0; v < v1 && !ref; ++v) {
+        const pcl::PointXYZ* row = pts + size_t(v) * W;
+        for (int u = u0; u < u1; ++u) {
+          if (std::isfinite(row[u].z) && row[u].z > 0.0f) {
+            ref = &row[u];
+            break;
+          }
+        }
+      }
+      if (!ref) continue;
+      const float rx = ref->x, ry = ref->y, rz = ref->z;
+      float n = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
+      for (int v = v0; v < v1; ++v) {
+        const pcl::PointXYZ* row = pts + size_t(v) * W;
+        for (int u = u0; u < u1; ++u) {
+          const float z = row[u].z;
+          const bool ok = z > 0.0f;  // false for NaN too
+          const float w = ok ? 1.0f : 0.0f;
+          const float dx = ok ? row[u].x - rx : 0.0f, dy = ok ? row[u].y - ry : 0.0f,
+                      dz = ok ? z - rz : 0.0f;
+          n += w;
+          sx += dx;
+          sy += dy;
+          sz += dz;
+          xx += dx * dx;
+          xy += dx * dy;
+          xz += dx * dz;
+          yy += dy * dy;
+          yz += dy * dz;
+          zz += dz * dz;
+        }
+      }
+      Moments m;
+      m.n = n;
+      // Shift the moments back to the sensor origin: Σ(r+δ) = nr + Σδ, Σ(r+δ)(r+δ)ᵀ = nrrᵀ + rΣδᵀ +
+      // Σδrᵀ + Σδδᵀ.
+      m.sx = n * rx + sx;
+      m.sy = n * ry + sy;
+      m.sz = n * rz + sz;
+      m.xx = n * double(rx) * rx + 2.0 * rx * sx + xx;
+      m.yy = n * double(ry) * ry + 2.0 * ry * sy + yy;
+      m.zz = n * double(rz) * rz + 2.0 * rz * sz + zz;
+      m.xy = n * double(rx) * ry + double(rx) * sy + double(ry) * sx + xy;
+      m.xz = n * double(rx) * rz + double(rx) * sz + double(rz) * sx + xz;
+      m.yz = n * double(ry) * rz + double(ry) * sz + double(rz) * sy + yz;
+      Cell& cell = cells[size_t(cy) * CW + cx];
+      cell.moments = m;
+      const double area = double(v1 - v0) * (u1 - u0);
+      if (m.n < std::max(6.0, cfg.min_cell_valid_fraction * area)) continue;
+      cell.fit = fitPlane(m);
+      cell.planar = cell.fit.rms <= cfg.cell_rms_factor * sigma(cell.fit.centroid.z());
+    }
+  }
+  out.timing_ms["cells"] = msSince(t0);
+
+  // 2. Region growing over planar cells, best cells first.
+  t0 = Clock::now();
+  auto& order = impl_->order;
+  order.clear();
+  for (int i = 0; i < CW * CH; ++i) {
+    if (cells[i].planar) order.push_back(i);
+  }
+  std::vector<float> quality(size_t(CW) * CH, 0.0f);
+  for (int i : order)
+    quality[i] = static_cast<float>(cells[i].fit.rms / sigma(cells[i].fit.centroid.z()));
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return quality[a] < quality[b]; });
+  auto& regions = impl_->regions;
+  regions.clear();
+  auto& queue = impl_->queue;
+  const double cos_grow = std::cos(cfg.grow_normal_deg * kDeg);
+  std::vector<char> seeded(size_t(CW) * CH, 0);
+  for (int seed : order) {
+    if (cells[seed].region >= 0 || seeded[seed]) continue;
+    const int rid = static_cast<int>(regions.size());
+    Region region;
+    region.moments = cells[seed].moments;
+    region.fit = cells[seed].fit;
+    region.cells = 1;
+    region.parent = rid;
+    cells[seed].region = rid;
+    seeded[seed] = 1;
+    queue.assign(1, seed);
+    int next_refit = 2;
+    for (size_t qi = 0; qi < queue.size(); ++qi) {
+      const int c = queue[qi];
+      const int cx = c % CW, cy = c / CW;
+      const int nbrs[4][2] = {{cx + 1, cy}, {cx - 1, cy}, {cx, cy + 1}, {cx, cy - 1}};
+      for (const auto& nb : nbrs) {
+        if (nb[0] < 0 || nb[1] < 0 || nb[0] >= CW || nb[1] >= CH) continue;
+        const int j = nb[1] * CW + nb[0];
+        Cell& cell = cells[j];
+        if (!cell.planar || cell.region >= 0) continue;
+        if (cell.fit.normal.dot(region.fit.normal) < cos_grow) continue;
+        const double z = cell.fit.centroid.z();
+        const double tol = 0.01 + cfg.grow_distance_factor * sigma(z) / std::sqrt(cell.moments.n) +
+                           cfg.cell_rms_factor * cell.fit.rms;
+        if (std::abs(region.fit.normal.dot(cell.fit.centroid) + region.fit.d) > tol) continue;
+        cell.region = rid;
+        seeded[j] = 1;
+        region.moments.add(cell.moments);
+        ++region.cells;
+        queue.push_back(j);
+        if (region.cells >= next_refit) {
+          region.fit = fitPlane(region.moments);
+          next_refit = region.cells + std::max(1, region.cells / 4);
+        }
+      }
+    }
+    region.fit = fitPlane(region.moments);
+    if (region.cells < cfg.min_region_cells) {
+      for (int c : queue) cells[c].region = -1;
+      continue;  // the cells stay seeded: they do not start a region of their own again
+    }
+    regions.push_back(region);
+  }
+  out.timing_ms["grow"] = msSince(t0);
+
+  // 3. Merge regions that lie on one plane and come within two cells of each other.
+  t0 = Clock::now();
+  const double cos_merge = std::cos(cfg.merge_normal_deg * kDeg);
+  auto tryMerge = [&](int a, int b) {
+    a = findRoot(regions, a);
+    b = findRoot(regions, b);
+    if (a == b) return;
+    const PlaneFit& fa = regions[a].fit;
+    const PlaneFit& fb = regions[b].fit;
+    if (fa.normal.dot(fb.normal) < cos_merge) return;
+    // Each centroid on the other's plane, within the uncertainty of a plane fitted to that many
+    // noisy points.
+    const double za = fa.centroid.z(), zb = fb.centroid.z();
+    const double tol_a = 0.01 + cfg.merge_distance_factor * sigma(zb) /
+                                    std::sqrt(regions[b].moments.n / regions[b].cells);
+    const double tol_b = 0.01 + cfg.merge_distance_factor * sigma(za) /
+                                    std::sqrt(regions[a].moments.n / regions[a].cells);
+    if (std::abs(fa.normal.dot(fb.centroid) + fa.d) > tol_a) return;
+    if (std::abs(fb.normal.dot(fa.centroid) + fb.d) > tol_b) return;
+    Moments merged = regions[a].moments;
+    merged.add(regions[b].moments);
+    const PlaneFit fm = fitPlane(merged);
+    if (fm.rms > 1.5 * std::max(fa.rms, fb.rms) + 0.5 * sigma(fm.centroid.z())) return;
+    if (regions[b].cells > regions[a].cells) std::swap(a, b);
+    regions[b].parent = a;
+    regions[a].moments = merged;
+    regions[a].fit = fm;
+    regions[a].cells += regions[b].cells;
+  };
+  for (int cy = 0; cy < CH; ++cy) {
+    for (int cx = 0; cx < CW; ++cx) {
+      const int ra = cells[size_t(cy) * CW + cx].region;
+      if (ra < 0) continue;
+      for (int dy = 0; dy <= 2; ++dy) {
+        for (int dx = -2; dx <= 2; ++dx) {
+          if (dy == 0 && dx <= 0) continue;
+          const int nx = cx + dx, ny = cy + dy;
+          if (nx < 0 || nx >= CW || ny >= CH) continue;
+          const int rb = cells[size_t(ny) * CW + nx].region;
+          if (rb >= 0 && rb != ra) tryMerge(ra, rb);
+        }
+      }
+    }
+  }
+  // Compact the surviving roots into plane indices.
+  std::vector<int> plane_of_region(regions.size(), -1);
+  std::vector<int> roots;
+  for (size_t r = 0; r < regions.size(); ++r) {
+    const int root = findRoot(regions, static_cast<int>(r));
+    if (plane_of_region[root] < 0) {
+      plane_of_region[root] = static_cast<int>(roots.size());
+      roots.push_back(root);
+    }
+    plane_of_region[r] = plane_of_region[root];
+  }
+  std::vector<PlaneFit> region_planes(roots.size());
+  for (size_t p = 0; p < roots.size(); ++p) region_planes[p] = regions[roots[p]].fit;
+  std::vector<int> cell_plane(size_t(CW) * CH, -1);
+  for (int i = 0; i < CW * CH; ++i) {
+    if (cells[i].region >= 0) cell_plane[i] = plane_of_region[cells[i].region];
+  }
+  out.timing_ms["merge"] = msSince(t0);
+
+  // 4. Pixels: each joins the nearest plane of its own or a neighbouring cell within tolerance.
+  t0 = Clock::now();
+  const perception_internal::Pinhole pinhole = perception_internal::estimatePinhole(cloud);
+  const size_t P = roots.size();
+  auto& pm = impl_->pixel_moments;
+  pm.assign(P, Moments{});
+  auto& parea = impl_->pixel_area;
+  parea.assign(P, 0.0);
+  const double area_scale = pinhole.valid ? 1.0 / (pinhole.fx * pinhole.fy) : 0.0;
+  // A cell is interior when it and its 8 neighbours belong to the same plane.
+  auto interior = [&](int cx, int cy) {
+    const int p = cell_plane[size_t(cy) * CW + cx];
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int nx = cx + dx, ny = cy + dy;
+        if (nx < 0 || ny < 0 || nx >= CW || ny >= CH) return false;
+        if (cell_plane[size_t(ny) * CW + nx] != p) return false;
+      }
+    }
+    return true;
+  };
+  for (int cy = 0; cy < CH; ++cy) {
+    for (int cx = 0; cx < CW; ++cx) {
+      int cand[9];
+      int nc = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int nx = cx + dx, ny = cy + dy;
+          if (nx < 0 || ny < 0 || nx >= CW || ny >= CH) continue;
+          const int p = cell_plane[size_t(ny) * CW + nx];
+          if (p >= 0 && std::find(cand, cand + nc, p) == cand + nc) cand[nc++] = p;
+        }
+      }
+      if (nc == 0) continue;
+      const int v0 = cy * cs, v1 = std::min(H, v0 + cs);
+      const int u0 = cx * cs, u1 = std::min(W, u0 + cs);
+      const size_t ci = size_t(cy) * CW + cx;
+      if (nc == 1 && cell_plane[ci] == cand[0] && cells[ci].planar && interior(cx, cy)) {
+        // Inside a region a planar cell's pixels all lie within noise of the plane: take the cell's
+        // moments whole.
+        const int p = cand[0];
+        for (int v = v0; v < v1; ++v) {
+          const size_t row = size_t(v) * W;
+          for (int u = u0; u < u1; ++u) {
+            if (pts[row + u].z > 0.0f) out.labels[row + u] = p;
+          }
+        }
+        const Moments& m = cells[ci].moments;
+        pm[p].add(m);
+        if (area_scale > 0.0) {
+          const Eigen::Vector3d c = m.mean();
+          const double cos_incidence =
+              std::abs(region_planes[p].normal.dot(c)) / c.norm();  // ray ≈ centroid
+          parea[p] += m.zz * area_scale / std::max(cos_incidence, 0.05);
+        }
+        continue;
+      }
+      double zz_local[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+      for (int v = v0; v < v1; ++v) {
+        for (int u = u0; u < u1; ++u) {
+          const size_t idx = size_t(v) * W + u;
+          const pcl::PointXYZ& pt = pts[idx];
+          if (!std::isfinite(pt.z) || pt.z <= 0.0f) continue;
+          const Eigen::Vector3d p(pt.x, pt.y, pt.z);
+          const double tol = cfg.pixel_distance_factor * sigma(p.z());
+          int best = -1;
+          double best_dist = tol;
+          for (int k = 0; k < nc; ++k) {
+            const PlaneFit& f = region_planes[cand[k]];
+            const double dist = std::abs(f.normal.dot(p) + f.d);
+            if (dist <= best_dist) {
+              best_dist = dist;
+              best = cand[k];
+            }
+          }
+          if (best < 0) continue;
+          out.labels[idx] = best;
+          pm[best].add(p.x(), p.y(), p.z());
+          const int k = static_cast<int>(std::find(cand, cand + nc, best) - cand);
+          zz_local[k] += p.z() * p.z();
+        }
+      }
+      // A pixel covers z²/(fx·fy)/cos(incidence); the incidence varies little across a cell.
+      if (area_scale > 0.0) {
+        const Eigen::Vector3d ray(0.5 * (u0 + u1) - pinhole.cx, 0.5 * (v0 + v1) - pinhole.cy,
+                                  pinhole.fx);
+        for (int k = 0; k < nc; ++k) {
+          if (zz_local[k] == 0.0) continue;
+          const double cos_incidence =
+              std::abs(region_planes[cand[k]].normal.dot(ray.normalized()));
+          parea[cand[k]] += zz_local[k] * area_scale / std::max(cos_incidence, 0.05);
+        }
+      }
+    }
+  }
+  // Refit from the inlier pixels; drop small planes and renumber.
+  std::vector<int> final_id(P, -1);
+  for (size_t p = 0; p < P; ++p) {
+    if (pm[p].n < cfg.min_plane_pixels) continue;
+    const PlaneFit f = fitPlane(pm[p]);
+    PlaneSegment seg;
+    seg.id = static_cast<int>(out.planes.size());
+    seg.normal = f.normal;
+    seg.d = f.d;
+    seg.centroid = f.centroid;
+    seg.inliers = static_cast<int>(pm[p].n);
+    seg.rms_m = f.rms;
+    seg.area_m2 = parea[p];
+    seg.mean_depth_m = f.centroid.z();
+    final_id[p] = seg.id;
+    out.planes.push_back(seg);
+  }
+  for (auto& l : out.labels) {
+    if (l >= 0) l = final_id[l];
+  }
+  out.timing_ms["refine"] = msSince(t0);
+
+  if (cfg.compute_boundaries && pinhole.valid) {
+    t0 = Clock::now();
+    perception_internal::computeBoundaries(out, pinhole);
+    out.timing_ms["boundaries"] = msSince(t0);
+  }
+  if (cfg.compute_corners) {
+    t0 = Clock::now();
+    perception_internal::computeCorners(out, cloud, cfg.corner_min_angle_deg,
+                                        cfg.corner_adjacency_px);
+    out.timing_ms["corners"] = msSince(t0);
+  }
+  out.timing_ms["total"] = msSince(t_start);
+  return out;
+}
+
+}  // namespace ferroclimb

@@ -1,0 +1,113 @@
+#include "ferroclimb/perception/segmentation_image.h"
+
+#include <cmath>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "ferroclimb/core/errors.h"
+#include "segment_geometry.h"
+
+namespace ferroclimb {
+namespace {
+
+cv::Vec3b planeColour(int id) {
+  // Well-separated hues by golden-ratio stepping; bright enough to read over grey depth.
+  const double h = std::fmod(id * 0.618033988749895, 1.0) * 180.0;
+  cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(h, 200, 255)), bgr;
+  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+  return bgr.at<cv::Vec3b>(0, 0);
+}
+
+}  // namespace
+
+void writeSegmentationImage(const PlaneSegmentation& seg,
+                            const pcl::PointCloud<pcl::PointXYZ>& cloud,
+                            const std::string& png_path) {
+  const int W = seg.width, H = seg.height;
+  const int legend_w = 300;
+  cv::Mat img(H, W + legend_w, CV_8UC3, cv::Scalar(30, 30, 30));
+  float zmin = 1e9f, zmax = 0.0f;
+  for (const auto& p : cloud.points) {
+    if (std::isfinite(p.z) && p.z > 0) {
+      zmin = std::min(zmin, p.z);
+      zmax = std::max(zmax, p.z);
+    }
+  }
+  const float zr = std::max(1e-3f, zmax - zmin);
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const auto& p = cloud.points[size_t(v) * W + u];
+      cv::Vec3b& px = img.at<cv::Vec3b>(v, u);
+      if (!std::isfinite(p.z) || p.z <= 0) {
+        px = cv::Vec3b(0, 0, 0);
+        continue;
+      }
+      const uchar g = static_cast<uchar>(220 - 160 * (p.z - zmin) / zr);
+      const int l = seg.labels[size_t(v) * W + u];
+      if (l < 0) {
+        px = cv::Vec3b(g, g, g);
+      } else {
+        const cv::Vec3b c = planeColour(l);
+        for (int k = 0; k < 3; ++k) px[k] = static_cast<uchar>(0.35 * g + 0.65 * c[k]);
+      }
+    }
+  }
+  const perception_internal::Pinhole pinhole = perception_internal::estimatePinhole(cloud);
+  auto project = [&](const Eigen::Vector3d& p) {
+    return cv::Point(static_cast<int>(std::lround(pinhole.fx * p.x() / p.z() + pinhole.cx)),
+                     static_cast<int>(std::lround(pinhole.fy * p.y() / p.z() + pinhole.cy)));
+  };
+  if (pinhole.valid) {
+    for (const auto& plane : seg.planes) {
+      std::vector<cv::Point> poly;
+      for (const auto& b : plane.boundary) {
+        if (b.z() > 0) poly.push_back(project(b));
+      }
+      if (poly.size() >= 2) {
+        cv::polylines(img, poly, true, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+      }
+      if (plane.centroid.z() > 0) {
+        cv::putText(img, std::to_string(plane.id), project(plane.centroid),
+                    cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+      }
+    }
+    for (const auto& c : seg.corners) {
+      if (c.start.z() <= 0 || c.end.z() <= 0) continue;
+      const cv::Scalar colour =
+          c.type == CornerType::kConcave ? cv::Scalar(40, 40, 255) : cv::Scalar(255, 120, 40);
+      cv::line(img, project(c.start), project(c.end), colour, 3, cv::LINE_AA);
+    }
+  }
+  // Legend.
+  int y = 20;
+  auto text = [&](const std::string& s, cv::Scalar colour = cv::Scalar(230, 230, 230)) {
+    cv::putText(img, s, cv::Point(W + 10, y), cv::FONT_HERSHEY_SIMPLEX, 0.42, colour, 1,
+                cv::LINE_AA);
+    y += 16;
+  };
+  char buf[160];
+  std::snprintf(buf, sizeof(buf), "%zu planes, %zu corners", seg.planes.size(), seg.corners.size());
+  text(buf);
+  text("red: concave corner, blue: convex", cv::Scalar(180, 180, 255));
+  for (const auto& plane : seg.planes) {
+    if (y > H - 10) {
+      text("...");
+      break;
+    }
+    const cv::Vec3b c = planeColour(plane.id);
+    cv::rectangle(img, cv::Rect(W + 10, y - 10, 10, 10), cv::Scalar(c[0], c[1], c[2]), cv::FILLED);
+    std::snprintf(buf, sizeof(buf), "   %2d n=(%+.2f %+.2f %+.2f) d=%.2f %.2fm2", plane.id,
+                  plane.normal.x(), plane.normal.y(), plane.normal.z(), plane.d, plane.area_m2);
+    text(buf);
+  }
+  const std::filesystem::path target(png_path);
+  const std::filesystem::path tmp =
+      target.parent_path() / ("." + target.filename().string() + ".partial.png");
+  if (!cv::imwrite(tmp.string(), img)) throw RunError(png_path + ": cannot write image");
+  std::error_code ec;
+  std::filesystem::rename(tmp, target, ec);
+  if (ec) throw RunError(png_path + ": cannot write image: " + ec.message());
+}
+
+}  // namespace ferroclimb
