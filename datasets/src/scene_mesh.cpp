@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 
 namespace ferroclimb {
@@ -85,10 +86,10 @@ class NearestHitTraits {
  public:
   using Priority = double;
 
-  NearestHitTraits(const std::vector<RayTriangle>& triangles, TriangleIterator first, bool any_hit)
-      : triangles_(triangles), first_(first), any_hit_(any_hit) {}
+  NearestHitTraits(const std::vector<RayTriangle>& triangles, TriangleIterator first)
+      : triangles_(triangles), first_(first) {}
 
-  bool go_further() const { return !(any_hit_ && found()); }
+  bool go_further() const { return true; }
 
   void intersection(const RayQuery& ray, const Primitive& primitive) {
     const auto index = static_cast<size_t>(primitive.id() - first_);
@@ -119,7 +120,6 @@ class NearestHitTraits {
  private:
   const std::vector<RayTriangle>& triangles_;
   TriangleIterator first_;
-  bool any_hit_;
   double best_t_ = std::numeric_limits<double>::infinity();
   int best_index_ = -1;
 };
@@ -316,29 +316,40 @@ struct SceneMesh::Impl {
            p_solid.head<2>().squaredNorm() < solid.radius_m * solid.radius_m;
   }
 
-  // Moves a hit on a cylinder's side from its facet onto the true cylinder, so depth and normal are
-  // exact rather than off by the facets' sagitta (1.6 mm on a 3 m tank at 96 segments).
-  double refineCylinderHit(const Solid& solid, const RayQuery& ray, double t_facet) const {
+  // Moves a hit on a cylinder from its facets onto the true cylinder (side or caps), so depth and
+  // normal are exact rather than off by the facets' sagitta (1.6 mm on a 3 m tank at 96 segments).
+  // The facets are inscribed, so the true surface is met at or just before the facet; of the true
+  // crossings, the one nearest the facet hit is it.
+  std::pair<double, int> refineCylinderHit(const Solid& solid, const RayQuery& ray, double t_facet,
+                                           int face_facet) const {
     const Eigen::Isometry3d T_solid_world = solid.T_world_solid.inverse();
     const Eigen::Vector3d o_solid = T_solid_world * ray.origin_world;
     const Eigen::Vector3d d_solid = T_solid_world.linear() * ray.direction_world;
-    const double a = d_solid.head<2>().squaredNorm();
-    if (a < 1e-12) return t_facet;  // along the axis: cannot hit the side
-    const double b = 2.0 * o_solid.head<2>().dot(d_solid.head<2>());
-    const double c = o_solid.head<2>().squaredNorm() - solid.radius_m * solid.radius_m;
-    const double discriminant = b * b - 4.0 * a * c;
-    if (discriminant < 0.0) return t_facet;
-    const double root = std::sqrt(discriminant);
-    const double t_near = (-b - root) / (2.0 * a);
-    const double t_far = (-b + root) / (2.0 * a);
-    double best = t_facet;
+    const double half_length = solid.length_m / 2.0;
+    const double r2 = solid.radius_m * solid.radius_m;
+    std::pair<double, int> best{t_facet, face_facet};
     double best_gap = std::numeric_limits<double>::infinity();
-    for (const double t : {t_near, t_far}) {
-      if (t <= kMinHitDistance_m) continue;
-      if (std::abs(o_solid.z() + t * d_solid.z()) > solid.length_m / 2.0) continue;
-      if (std::abs(t - t_facet) < best_gap) {
-        best_gap = std::abs(t - t_facet);
-        best = t;
+    const auto consider = [&](double t, int face) {
+      if (!(t > kMinHitDistance_m) || std::abs(t - t_facet) >= best_gap) return;
+      best_gap = std::abs(t - t_facet);
+      best = {t, face};
+    };
+    const double a = d_solid.head<2>().squaredNorm();
+    if (a > 1e-12) {
+      const double b = 2.0 * o_solid.head<2>().dot(d_solid.head<2>());
+      const double c = o_solid.head<2>().squaredNorm() - r2;
+      const double discriminant = b * b - 4.0 * a * c;
+      if (discriminant >= 0.0) {
+        const double root = std::sqrt(discriminant);
+        for (const double t : {(-b - root) / (2.0 * a), (-b + root) / (2.0 * a)}) {
+          if (std::abs(o_solid.z() + t * d_solid.z()) <= half_length) consider(t, 0);
+        }
+      }
+    }
+    if (std::abs(d_solid.z()) > 1e-12) {
+      for (const int face : {1, 2}) {
+        const double t = ((face == 1 ? half_length : -half_length) - o_solid.z()) / d_solid.z();
+        if ((o_solid.head<2>() + t * d_solid.head<2>()).squaredNorm() <= r2) consider(t, face);
       }
     }
     return best;
@@ -354,8 +365,8 @@ struct SceneMesh::Impl {
     return ray;
   }
 
-  NearestHitTraits trace(const RayQuery& ray, bool any_hit) const {
-    NearestHitTraits traits(ray_triangles, cgal_triangles.cbegin(), any_hit);
+  NearestHitTraits trace(const RayQuery& ray) const {
+    NearestHitTraits traits(ray_triangles, cgal_triangles.cbegin());
     traits.setMaxDistance(ray.max_distance_m);
     tree.traversal_with_priority(ray, traits);
     return traits;
@@ -404,19 +415,20 @@ std::optional<RayHit> SceneMesh::castRay(const Eigen::Vector3d& origin_world,
   const Impl& m = *impl_;
   if (!(direction_world.squaredNorm() > 0.0) || !(max_range_m > 0.0)) return std::nullopt;
   const RayQuery ray = m.makeRay(origin_world, direction_world, max_range_m);
-  const NearestHitTraits traits = m.trace(ray, /*any_hit=*/false);
+  const NearestHitTraits traits = m.trace(ray);
   if (!traits.found()) return std::nullopt;
   const int face_id = m.triangle_face_ids[traits.triangle()];
   const SceneFace& face = m.faces[face_id];
   const Solid& solid = m.scene.solids[face.solid];
   double t = traits.distance();
-  if (solid.shape == SolidShape::kCylinder && face.face == 0) {
-    t = m.refineCylinderHit(solid, ray, t);
+  int solid_face = face.face;
+  if (solid.shape == SolidShape::kCylinder) {
+    std::tie(t, solid_face) = m.refineCylinderHit(solid, ray, t, solid_face);
     if (t > max_range_m) return std::nullopt;
   }
   RayHit hit;
   hit.distance_m = t;
-  hit.surface = m.describe(face.solid, face.face, ray.origin_world + t * ray.direction_world);
+  hit.surface = m.describe(face.solid, solid_face, ray.origin_world + t * ray.direction_world);
   return hit;
 }
 
@@ -454,13 +466,14 @@ bool SceneMesh::inside(const Eigen::Vector3d& p_world) const {
   return false;
 }
 
+// Through castRay rather than a cheaper any-hit query, so that a segment agrees with a ray to the
+// same point even in the thin sliver between a cylinder's facets and its true surface.
 bool SceneMesh::segmentIntersects(const Eigen::Vector3d& a_world,
                                   const Eigen::Vector3d& b_world) const {
   const Eigen::Vector3d ab = b_world - a_world;
   const double length = ab.norm();
   if (!(length > 0.0)) return false;
-  const RayQuery ray = impl_->makeRay(a_world, ab, length);
-  return impl_->trace(ray, /*any_hit=*/true).found();
+  return castRay(a_world, ab, length).has_value();
 }
 
 const std::vector<SceneFace>& SceneMesh::faces() const { return impl_->faces; }
