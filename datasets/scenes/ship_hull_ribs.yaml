@@ -1,40 +1,44 @@
 # Stiffened hull plating. The plate's top face is z = 0; transverse flat bars (60 mm tall, 12 mm thick) stand at
-# x = 1, 2, 3 m with weld seams at their roots where the feet would land; girders 0.2 m tall at y = +-1.2 m.
+# x = 1, 2, 3 m between longitudinal girders (0.2 m tall) at y = +-1.2 m; weld seams on the plate beside each bar.
 # The robot steps over each bar (feet swing over 60 mm; the belly is about 70 mm above the plate).
 format: 1
 name: ship_hull_ribs
 description: ship inner-bottom plate with 60 mm flat-bar stiffeners every 1 m across the path, between two longitudinal girders
 gravity: [0.0, 0.0, -9.81]
 solids:
-  - name: hull_plate   # top face z = 0
+  - name: hull_plate   # top face z = 0; weld seams beside the bars where a straight walk's feet land
     shape: box
     center: [2.0, 0.0, -0.0075]
     size: [6.0, 3.0, 0.015]
     material: steel
-  - name: rib_1   # flat bar 60 x 12 mm
+    patches:
+      - {center: [0.974, -0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [0.974, 0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [1.026, -0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [1.026, 0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [1.974, -0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [1.974, 0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [2.026, -0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [2.026, 0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [2.974, -0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [2.974, 0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [3.026, -0.31, 0.0], radius: 0.04, condition: weld_seam}
+      - {center: [3.026, 0.31, 0.0], radius: 0.04, condition: weld_seam}
+  - name: rib_1   # flat bar 60 x 12 mm between the girders
     shape: box
     center: [1.0, 0.0, 0.03]
-    size: [0.012, 3.0, 0.06]
+    size: [0.012, 2.388, 0.06]
     material: steel
-    patches:
-      - {center: [0.994, -0.31, 0.0], radius: 0.05, condition: weld_seam}
-      - {center: [0.994, 0.31, 0.0], radius: 0.05, condition: weld_seam}
-  - name: rib_2   # flat bar 60 x 12 mm
+  - name: rib_2   # flat bar 60 x 12 mm between the girders
     shape: box
     center: [2.0, 0.0, 0.03]
-    size: [0.012, 3.0, 0.06]
+    size: [0.012, 2.388, 0.06]
     material: steel
-    patches:
-      - {center: [1.994, -0.31, 0.0], radius: 0.05, condition: weld_seam}
-      - {center: [1.994, 0.31, 0.0], radius: 0.05, condition: weld_seam}
-  - name: rib_3   # flat bar 60 x 12 mm
+  - name: rib_3   # flat bar 60 x 12 mm between the girders
     shape: box
     center: [3.0, 0.0, 0.03]
-    size: [0.012, 3.0, 0.06]
+    size: [0.012, 2.388, 0.06]
     material: steel
-    patches:
-      - {center: [2.994, -0.31, 0.0], radius: 0.05, condition: weld_seam}
-      - {center: [2.994, 0.31, 0.0], radius: 0.05, condition: weld_seam}
   - name: side_girder_left   # longitudinal girders bounding the bay
     shape: box
     center: [2.0, 1.2, 0.1]

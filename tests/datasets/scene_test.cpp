@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <set>
 #include <sstream>
@@ -559,27 +560,83 @@ TEST(StoredScenes, RustyPatchesLieOnTheClimbingPath) {
   EXPECT_LT(on_patch, 90) << "clean steel must remain between the patches";
 }
 
+// Penetration depth of two boxes by the separating-axis test: the smallest overlap of their
+// projections over the 15 candidate axes (<= 0 when they are apart or only touch).
+double boxPenetration_m(const Solid& a, const Solid& b) {
+  const Eigen::Matrix3d Ra = a.T_world_solid.linear();
+  const Eigen::Matrix3d Rb = b.T_world_solid.linear();
+  const Eigen::Vector3d d = b.T_world_solid.translation() - a.T_world_solid.translation();
+  std::vector<Eigen::Vector3d> axes;
+  for (int i = 0; i < 3; ++i) {
+    axes.push_back(Ra.col(i));
+    axes.push_back(Rb.col(i));
+    for (int j = 0; j < 3; ++j) {
+      const Eigen::Vector3d cross = Ra.col(i).cross(Rb.col(j));
+      if (cross.norm() > 1e-9) axes.push_back(cross.normalized());
+    }
+  }
+  double penetration = std::numeric_limits<double>::infinity();
+  for (const auto& axis : axes) {
+    double reach = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      reach += std::abs(axis.dot(Ra.col(k))) * a.size_m[k] / 2.0 +
+               std::abs(axis.dot(Rb.col(k))) * b.size_m[k] / 2.0;
+    }
+    penetration = std::min(penetration, reach - std::abs(axis.dot(d)));
+  }
+  return penetration;
+}
+
 TEST(StoredScenes, SolidsDoNotInterpenetrate) {
   // Solids may touch (a wall standing on a floor) but not overlap, or faces inside another solid
-  // would count as surface. A vertex moved 1 mm into its own solid must not be inside any other.
+  // would count as surface. Box pairs: exact separating-axis test. Pairs with a cylinder: no vertex
+  // of one, moved 1 mm into its own solid, lies inside the other.
   for (const auto& path : storedScenePaths()) {
     const Scene scene = loadScene(path.string());
     SCOPED_TRACE(scene.name);
     for (size_t i = 0; i < scene.solids.size(); ++i) {
-      Scene single = scene;
-      single.solids = {scene.solids[i]};
-      Scene others = scene;
-      others.solids.erase(others.solids.begin() + static_cast<long>(i));
-      const SceneMesh one(single, 32);
-      const SceneMesh rest(others, 32);
-      const Eigen::Vector3d c_world = scene.solids[i].T_world_solid.translation();
-      for (const auto& p_world : one.vertices()) {
-        const Eigen::Vector3d probe = p_world + (c_world - p_world).normalized() * 1e-3;
-        EXPECT_FALSE(rest.inside(probe))
-            << scene.solids[i].name << " overlaps another solid at " << p_world.transpose();
+      for (size_t j = i + 1; j < scene.solids.size(); ++j) {
+        const Solid& a = scene.solids[i];
+        const Solid& b = scene.solids[j];
+        if (a.shape == SolidShape::kBox && b.shape == SolidShape::kBox) {
+          EXPECT_LT(boxPenetration_m(a, b), 1e-6) << a.name << " overlaps " << b.name;
+          continue;
+        }
+        for (const auto& [one, other] : {std::make_pair(&a, &b), std::make_pair(&b, &a)}) {
+          Scene single = scene;
+          single.solids = {*one};
+          Scene rest = scene;
+          rest.solids = {*other};
+          const SceneMesh one_mesh(single, 32);
+          const SceneMesh other_mesh(rest, 32);
+          const Eigen::Vector3d c_world = one->T_world_solid.translation();
+          for (const auto& p_world : one_mesh.vertices()) {
+            const Eigen::Vector3d probe = p_world + (c_world - p_world).normalized() * 1e-3;
+            EXPECT_FALSE(other_mesh.inside(probe))
+                << one->name << " overlaps " << other->name << " at " << p_world.transpose();
+          }
+        }
       }
     }
   }
+}
+
+TEST(StoredScenes, SeparatingAxisTestSeesOverlapsAndTouches) {
+  // The overlap check above must itself work: two crossing plates overlap, a wall standing on a
+  // floor does not.
+  const Scene scene = parseScene(R"(format: 1
+name: t
+description: crossing plates
+solids:
+  - {name: a, shape: box, center: [0, 0, 0], size: [2, 0.02, 1], material: steel}
+  - {name: b, shape: box, center: [0, 0, 0], size: [0.02, 2, 1], rpy_deg: [0, 0, 20], material: steel}
+  - {name: floor, shape: box, center: [0, 0, -0.51], size: [3, 3, 0.02], material: steel}
+stances:
+  s: {base_position: [0, 0, 1], base_rpy_deg: [0, 0, 0]}
+)",
+                                 "t");
+  EXPECT_GT(boxPenetration_m(scene.solids[0], scene.solids[1]), 0.01);
+  EXPECT_LT(boxPenetration_m(scene.solids[0], scene.solids[2]), 1e-9);
 }
 
 }  // namespace
