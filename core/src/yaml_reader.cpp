@@ -11,6 +11,15 @@
 namespace ferroclimb {
 namespace {
 
+// A mapping key as text; a key that is itself a list or mapping is bad input, not a crash.
+std::string keyText(const YAML::Node& key, const std::string& source, const std::string& path) {
+  if (!key.IsScalar()) {
+    throw InputError(source + ": " + (path.empty() ? "top level" : path) +
+                     ": keys must be plain names");
+  }
+  return key.Scalar();
+}
+
 std::string join(const std::vector<std::string>& items) {
   std::string out;
   for (const auto& item : items) out += (out.empty() ? "" : "|") + item;
@@ -81,7 +90,7 @@ bool YamlObject::has(const std::string& key) const {
 
 std::vector<std::string> YamlObject::keys() const {
   std::vector<std::string> out;
-  for (const auto& item : *node_) out.push_back(item.first.as<std::string>());
+  for (const auto& item : *node_) out.push_back(keyText(item.first, source_, path_));
   return out;
 }
 
@@ -256,7 +265,7 @@ std::vector<std::pair<std::string, YamlObject>> YamlObject::getObjectMap(
   if (!n.IsMap()) fail(key, "must be a mapping of names to mappings");
   std::vector<std::pair<std::string, YamlObject>> out;
   for (const auto& item : n) {
-    const std::string name = item.first.as<std::string>();
+    const std::string name = keyText(item.first, source_, where(key));
     const std::string path = where(key) + "." + name;
     if (!item.second.IsMap())
       throw InputError(source_ + ": " + path + ": must be a mapping of keys");
@@ -267,7 +276,7 @@ std::vector<std::pair<std::string, YamlObject>> YamlObject::getObjectMap(
 
 void YamlObject::finish() const {
   for (const auto& item : *node_) {
-    const std::string key = item.first.as<std::string>();
+    const std::string key = keyText(item.first, source_, path_);
     if (!used_.count(key)) fail(key, "unknown key");
   }
 }

@@ -45,8 +45,17 @@ struct PlaneFit {
   double d = 0.0;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double rms = 0.0;  ///< RMS distance of the points to the plane
-  double curvature =
-      0.0;  ///< λ_min / (λ0 + λ1 + λ2): 0 for a perfect plane, 1/3 for isotropic scatter
+  /// λ_min / (λ0 + λ1 + λ2): 0 for a perfect plane, 1/3 for isotropic scatter.
+  double curvature = 0.0;
+  /// √λ_mid: RMS extent of the points along the plane's narrower in-plane direction.
+  double spread = 0.0;
+  double n = 0.0;  ///< number of points
+
+  /// Standard deviation (rad) of the fitted normal for depth noise σ: tilt over the narrower
+  /// extent.
+  double normalSigma(double sigma) const {
+    return std::atan2(sigma, std::sqrt(n) * std::max(spread, 1e-6));
+  }
 };
 
 inline PlaneFit fitPlane(const Moments& m) {
@@ -72,6 +81,8 @@ inline PlaneFit fitPlane(const Moments& m) {
   fit.centroid = c;
   fit.d = -n.dot(c);
   fit.rms = std::sqrt(std::max(0.0, lambda[0]));
+  fit.spread = std::sqrt(std::max(0.0, lambda[1]));
+  fit.n = m.n;
   const double trace = lambda.sum();
   fit.curvature = trace > 0.0 ? std::max(0.0, lambda[0]) / trace : 0.0;
   return fit;

@@ -163,7 +163,7 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
   auto& regions = impl_->regions;
   regions.clear();
   auto& queue = impl_->queue;
-  const double cos_grow = std::cos(cfg.grow_normal_deg * kDeg);
+  const double grow_normal = cfg.grow_normal_deg * kDeg;
   std::vector<char> seeded(size_t(CW) * CH, 0);
   for (int seed : order) {
     if (cells[seed].region >= 0 || seeded[seed]) continue;
@@ -186,8 +186,11 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
         const int j = nb[1] * CW + nb[0];
         Cell& cell = cells[j];
         if (!cell.planar || cell.region >= 0) continue;
-        if (cell.fit.normal.dot(region.fit.normal) < cos_grow) continue;
         const double z = cell.fit.centroid.z();
+        // Far away a small cell's normal is noisy: widen the normal test by its expected error.
+        const double normal_tol =
+            std::min(60.0 * kDeg, grow_normal + 3.0 * cell.fit.normalSigma(sigma(z)));
+        if (cell.fit.normal.dot(region.fit.normal) < std::cos(normal_tol)) continue;
         const double tol = 0.01 + cfg.grow_distance_factor * sigma(z) / std::sqrt(cell.moments.n) +
                            cfg.cell_rms_factor * cell.fit.rms;
         if (std::abs(region.fit.normal.dot(cell.fit.centroid) + region.fit.d) > tol) continue;
@@ -213,27 +216,32 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
 
   // 3. Merge regions that lie on one plane and come within two cells of each other.
   t0 = Clock::now();
-  const double cos_merge = std::cos(cfg.merge_normal_deg * kDeg);
+  const double merge_normal = cfg.merge_normal_deg * kDeg;
   auto tryMerge = [&](int a, int b) {
     a = findRoot(regions, a);
     b = findRoot(regions, b);
     if (a == b) return;
     const PlaneFit& fa = regions[a].fit;
     const PlaneFit& fb = regions[b].fit;
-    if (fa.normal.dot(fb.normal) < cos_merge) return;
-    // Each centroid on the other's plane, within the uncertainty of a plane fitted to that many
-    // noisy points.
-    const double za = fa.centroid.z(), zb = fb.centroid.z();
-    const double tol_a = 0.01 + cfg.merge_distance_factor * sigma(zb) /
-                                    std::sqrt(regions[b].moments.n / regions[b].cells);
-    const double tol_b = 0.01 + cfg.merge_distance_factor * sigma(za) /
-                                    std::sqrt(regions[a].moments.n / regions[a].cells);
-    if (std::abs(fa.normal.dot(fb.centroid) + fa.d) > tol_a) return;
-    if (std::abs(fb.normal.dot(fa.centroid) + fb.d) > tol_b) return;
+    const double normal_tol = std::min(
+        45.0 * kDeg, merge_normal + 3.0 * std::hypot(fa.normalSigma(sigma(fa.centroid.z())),
+                                                     fb.normalSigma(sigma(fb.centroid.z()))));
+    if (fa.normal.dot(fb.normal) < std::cos(normal_tol)) return;
+    // The smaller region's centroid on the larger region's plane (the better determined of the
+    // two), within the uncertainty of a plane fitted to that many noisy points; and the union no
+    // rougher than its parts.
+    const int big = regions[a].moments.n >= regions[b].moments.n ? a : b;
+    const int small = big == a ? b : a;
+    const PlaneFit& fbig = regions[big].fit;
+    const PlaneFit& fsmall = regions[small].fit;
+    const double z = fsmall.centroid.z();
+    const double tol = 0.01 + cfg.merge_distance_factor * sigma(z) /
+                                  std::sqrt(regions[small].moments.n / regions[small].cells);
+    if (std::abs(fbig.normal.dot(fsmall.centroid) + fbig.d) > tol) return;
     Moments merged = regions[a].moments;
     merged.add(regions[b].moments);
     const PlaneFit fm = fitPlane(merged);
-    if (fm.rms > 1.5 * std::max(fa.rms, fb.rms) + 0.5 * sigma(fm.centroid.z())) return;
+    if (fm.rms > 1.2 * std::max(fa.rms, fb.rms) + 0.25 * sigma(fm.centroid.z())) return;
     if (regions[b].cells > regions[a].cells) std::swap(a, b);
     regions[b].parent = a;
     regions[a].moments = merged;
@@ -369,10 +377,90 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
       }
     }
   }
+  // 5. Dissolve small planes that larger neighbours explain. Cells straddling a corner or an edge
+  // can fit a plane of their own, tilted between the two true surfaces; their pixels belong to
+  // those surfaces.
+  {
+    const double small_limit = cfg.absorb_max_fraction * double(W) * H;
+    std::vector<int> small_index(P, -1), small_ids;
+    for (size_t p = 0; p < P; ++p) {
+      if (pm[p].n > 0 && pm[p].n < small_limit) {
+        small_index[p] = static_cast<int>(small_ids.size());
+        small_ids.push_back(static_cast<int>(p));
+      }
+    }
+    std::vector<std::vector<int>> pixels(small_ids.size());
+    if (!small_ids.empty()) {
+      for (int idx = 0; idx < W * H; ++idx) {
+        const int l = out.labels[idx];
+        if (l >= 0 && small_index[l] >= 0) pixels[small_index[l]].push_back(idx);
+      }
+    }
+    std::sort(small_ids.begin(), small_ids.end(), [&](int a, int b) { return pm[a].n < pm[b].n; });
+    std::vector<int> cand;
+    std::vector<PlaneFit> cand_fit;
+    for (const int p : small_ids) {
+      const std::vector<int>& px = pixels[small_index[p]];
+      cand.clear();
+      const int r = 3;
+      for (size_t i = 0; i < px.size(); i += 3) {
+        const int u = px[i] % W, v = px[i] / W;
+        const int probes[4][2] = {{u + r, v}, {u - r, v}, {u, v + r}, {u, v - r}};
+        for (const auto& q : probes) {
+          if (q[0] < 0 || q[1] < 0 || q[0] >= W || q[1] >= H) continue;
+          const int l = out.labels[size_t(q[1]) * W + q[0]];
+          if (l >= 0 && l != p && pm[l].n > pm[p].n &&
+              std::find(cand.begin(), cand.end(), l) == cand.end()) {
+            cand.push_back(l);
+          }
+        }
+      }
+      if (cand.empty()) continue;
+      cand_fit.clear();
+      for (int c : cand) cand_fit.push_back(fitPlane(pm[c]));
+      auto bestOf = [&](int idx) {
+        const pcl::PointXYZ& pt = pts[idx];
+        const Eigen::Vector3d q(pt.x, pt.y, pt.z);
+        double best_dist = cfg.pixel_distance_factor * sigma(q.z());
+        int best = -1;
+        for (size_t k = 0; k < cand.size(); ++k) {
+          const double dist = std::abs(cand_fit[k].normal.dot(q) + cand_fit[k].d);
+          if (dist <= best_dist) {
+            best_dist = dist;
+            best = static_cast<int>(k);
+          }
+        }
+        return best;
+      };
+      size_t explained = 0;
+      for (int idx : px) explained += bestOf(idx) >= 0;
+      if (explained < cfg.absorb_explained_fraction * px.size()) continue;
+      for (int idx : px) {
+        const int k = bestOf(idx);
+        if (k < 0) {
+          out.labels[idx] = -1;
+          continue;
+        }
+        const int c = cand[k];
+        const pcl::PointXYZ& pt = pts[idx];
+        const Eigen::Vector3d q(pt.x, pt.y, pt.z);
+        out.labels[idx] = c;
+        pm[c].add(q.x(), q.y(), q.z());
+        if (area_scale > 0.0) {
+          const double cos_incidence = std::abs(cand_fit[k].normal.dot(q)) / q.norm();
+          parea[c] += q.z() * q.z() * area_scale / std::max(cos_incidence, 0.05);
+        }
+        if (small_index[c] >= 0) pixels[small_index[c]].push_back(idx);
+      }
+      pm[p] = Moments{};
+      parea[p] = 0.0;
+    }
+  }
+
   // Refit from the inlier pixels; drop small planes and renumber.
   std::vector<int> final_id(P, -1);
   for (size_t p = 0; p < P; ++p) {
-    if (pm[p].n < cfg.min_plane_pixels) continue;
+    if (pm[p].n < cfg.min_plane_pixels || pm[p].n == 0) continue;
     const PlaneFit f = fitPlane(pm[p]);
     PlaneSegment seg;
     seg.id = static_cast<int>(out.planes.size());

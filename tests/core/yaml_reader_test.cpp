@@ -50,6 +50,13 @@ TEST(YamlObject, RejectsMalformedTextAndNonMappings) {
             std::string::npos);
 }
 
+TEST(YamlObject, RejectsKeysThatAreNotNames) {
+  const YamlObject root = YamlObject::parse("? [a, b]\n: 1\nm: {? {x: 1} : 2}\n", "k.yaml");
+  EXPECT_EQ(errorOf([&] { root.keys(); }), "k.yaml: top level: keys must be plain names");
+  EXPECT_EQ(errorOf([&] { root.finish(); }), "k.yaml: top level: keys must be plain names");
+  EXPECT_EQ(errorOf([&] { root.getObjectMap("m"); }), "k.yaml: m: keys must be plain names");
+}
+
 TEST(YamlObject, ChoicesListTheAllowedValues) {
   const YamlObject root = YamlObject::parse("shape: sphere\n", "s.yaml");
   EXPECT_EQ(errorOf([&] {

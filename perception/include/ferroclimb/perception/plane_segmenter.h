@@ -35,6 +35,11 @@ struct PlaneSegmenterConfig {
   double pixel_distance_factor = 3.0;  ///< a pixel joins a plane within factor · σ(Z)
   int min_region_cells = 4;            ///< smaller regions are dropped
   int min_plane_pixels = 800;          ///< planes with fewer inliers are dropped
+  /// Planes smaller than this fraction of the image are dissolved into larger neighbouring planes
+  /// when those explain at least absorb_explained_fraction of their pixels (cells straddling a
+  /// corner fit tilted planes).
+  double absorb_max_fraction = 0.02;
+  double absorb_explained_fraction = 0.8;
   bool compute_boundaries = true;
   bool compute_corners = true;
   double corner_min_angle_deg = 30.0;  ///< planes closer to parallel than this make no corner
