@@ -17,5 +17,9 @@ std::string defaultRobotConfig();
 std::string resolveScene(const std::string& scene);
 
 void addDatasetCommand(CLI::App& app);
+void addPerceiveCommand(CLI::App& app);
+void addMapCommand(CLI::App& app);
+void addRunCommand(CLI::App& app);
+void addBenchCommand(CLI::App& app);
 
 }  // namespace ferroclimb::apps
