@@ -56,6 +56,7 @@ struct PlaneSegmenter::Impl {
   std::vector<int> queue;
   std::vector<Moments> pixel_moments;
   std::vector<double> pixel_area;
+  std::vector<uint8_t> valid;
 };
 
 PlaneSegmenter::PlaneSegmenter(const PlaneSegmenterConfig& config)
@@ -84,6 +85,9 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
   // 1. Cell moments and cell planes.
   auto t0 = Clock::now();
   auto& cells = impl_->cells;
+  // Pixel validity, so later passes over interior cells need not read the points again.
+  auto& valid = impl_->valid;
+  valid.assign(size_t(W) * H, 0);
   cells.assign(size_t(CW) * CH, Cell{});
   const pcl::PointXYZ* pts = cloud.points.data();
   for (int cy = 0; cy < CH; ++cy) {
@@ -108,9 +112,11 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
       float n = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
       for (int v = v0; v < v1; ++v) {
         const pcl::PointXYZ* row = pts + size_t(v) * W;
+        uint8_t* valid_row = valid.data() + size_t(v) * W;
         for (int u = u0; u < u1; ++u) {
           const float z = row[u].z;
           const bool ok = z > 0.0f;  // false for NaN too
+          valid_row[u] = ok;
           const float w = ok ? 1.0f : 0.0f;
           const float dx = ok ? row[u].x - rx : 0.0f, dy = ok ? row[u].y - ry : 0.0f,
                       dz = ok ? z - rz : 0.0f;
@@ -297,7 +303,8 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
     for (int dy = -1; dy <= 1; ++dy) {
       for (int dx = -1; dx <= 1; ++dx) {
         const int nx = cx + dx, ny = cy + dy;
-        if (nx < 0 || ny < 0 || nx >= CW || ny >= CH) return false;
+        if (nx < 0 || ny < 0 || nx >= CW || ny >= CH)
+          continue;  // the image border is no plane border
         if (cell_plane[size_t(ny) * CW + nx] != p) return false;
       }
     }
@@ -325,9 +332,9 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
         const int p = cand[0];
         for (int v = v0; v < v1; ++v) {
           const size_t row = size_t(v) * W;
-          for (int u = u0; u < u1; ++u) {
-            if (pts[row + u].z > 0.0f) out.labels[row + u] = p;
-          }
+          int32_t* labels = out.labels.data() + row;
+          const uint8_t* ok = valid.data() + row;
+          for (int u = u0; u < u1; ++u) labels[u] = ok[u] ? p : -1;
         }
         const Moments& m = cells[ci].moments;
         pm[p].add(m);
@@ -377,6 +384,8 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
       }
     }
   }
+  out.timing_ms["pixels"] = msSince(t0);
+  const auto t_absorb = Clock::now();
   // 5. Dissolve small planes that larger neighbours explain. Cells straddling a corner or an edge
   // can fit a plane of their own, tilted between the two true surfaces; their pixels belong to
   // those surfaces.
@@ -389,11 +398,27 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
         small_ids.push_back(static_cast<int>(p));
       }
     }
+    // A plane's pixels lie within one cell of its region's cells: scan only that window of the
+    // image.
     std::vector<std::vector<int>> pixels(small_ids.size());
-    if (!small_ids.empty()) {
-      for (int idx = 0; idx < W * H; ++idx) {
-        const int l = out.labels[idx];
-        if (l >= 0 && small_index[l] >= 0) pixels[small_index[l]].push_back(idx);
+    for (size_t k = 0; k < small_ids.size(); ++k) {
+      const int p = small_ids[k];
+      int cx0 = CW, cy0 = CH, cx1 = -1, cy1 = -1;
+      for (int c = 0; c < CW * CH; ++c) {
+        if (cell_plane[c] != p) continue;
+        cx0 = std::min(cx0, c % CW);
+        cx1 = std::max(cx1, c % CW);
+        cy0 = std::min(cy0, c / CW);
+        cy1 = std::max(cy1, c / CW);
+      }
+      if (cx1 < 0) continue;
+      const int u0 = std::max(0, (cx0 - 1) * cs), u1 = std::min(W, (cx1 + 2) * cs);
+      const int v0 = std::max(0, (cy0 - 1) * cs), v1 = std::min(H, (cy1 + 2) * cs);
+      for (int v = v0; v < v1; ++v) {
+        const int32_t* row = out.labels.data() + size_t(v) * W;
+        for (int u = u0; u < u1; ++u) {
+          if (row[u] == p) pixels[k].push_back(v * W + u);
+        }
       }
     }
     std::sort(small_ids.begin(), small_ids.end(), [&](int a, int b) { return pm[a].n < pm[b].n; });
@@ -457,6 +482,7 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
     }
   }
 
+  out.timing_ms["absorb"] = msSince(t_absorb);
   // Refit from the inlier pixels; drop small planes and renumber.
   std::vector<int> final_id(P, -1);
   for (size_t p = 0; p < P; ++p) {
@@ -474,8 +500,12 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
     final_id[p] = seg.id;
     out.planes.push_back(seg);
   }
-  for (auto& l : out.labels) {
-    if (l >= 0) l = final_id[l];
+  bool renumbered = false;
+  for (size_t p = 0; p < P; ++p) renumbered |= final_id[p] != static_cast<int>(p) && pm[p].n > 0;
+  if (renumbered) {
+    for (auto& l : out.labels) {
+      if (l >= 0) l = final_id[l];
+    }
   }
   out.timing_ms["refine"] = msSince(t0);
 
