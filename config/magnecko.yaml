@@ -63,7 +63,9 @@ adhesion:                         # (A) fraction of normal_hold_N per material a
     dirt: 0.6
     crack: 0.3
     weld_seam: 0.5
-  gap_decay_m: 0.0005             # EPM force ~ exp(-gap / gap_decay_m): 0.5 mm of gap costs 63 %
+  # EPM force ~ exp(-gap / gap_decay_m), the mean air gap taken as the surface's RMS roughness. Chosen so that the
+  # roughness the simulated camera gives each condition (config/d435.yaml) predicts about that condition's factor.
+  gap_decay_m: 0.003
   tilt_exponent: 4                # residual tilt of the face on the patch: cos(tilt)^4
 
 camera:                           # (P) Intel RealSense D435 on top of the body, front-facing

@@ -150,8 +150,8 @@ TEST(AdhesionModel, RoughAndTiltedPatchesHoldLess) {
   const RobotModel m = RobotModel::load(kConfig);
   const AdhesionModel& a = m.adhesion();
   EXPECT_DOUBLE_EQ(a.patchFactor(1.0, 0.0, 0.0), 1.0);
-  EXPECT_LT(a.patchFactor(1.0, 0.0005, 0.0), 0.4);
-  EXPECT_GT(a.patchFactor(1.0, 0.0001, 0.0), a.patchFactor(1.0, 0.0003, 0.0));
+  EXPECT_LT(a.patchFactor(1.0, 0.003, 0.0), 0.4);
+  EXPECT_GT(a.patchFactor(1.0, 0.001, 0.0), a.patchFactor(1.0, 0.002, 0.0));
   EXPECT_GT(a.patchFactor(1.0, 0.0, 0.05), a.patchFactor(1.0, 0.0, 0.2));
   EXPECT_DOUBLE_EQ(a.patchFactor(0.0, 0.0, 0.0), 0.0);
 }

@@ -18,11 +18,20 @@ struct Rect {
   Eigen::Vector3d normal() const { return a.cross(b).normalized(); }
 };
 
+/// A rough spot: surface relief of RMS `rms_m` along the surface normal within `radius_m` of
+/// `centre`.
+struct RoughSpot {
+  Eigen::Vector3d centre;
+  double radius_m;
+  double rms_m;
+};
+
 struct SyntheticCamera {
   int width = 848, height = 480;
   double fx = 447.0, fy = 447.0, cx = 423.5, cy = 239.5;
   double noise_per_m2 = 0.0036;  ///< σ_z = noise_per_m2 · Z²
   unsigned seed = 1;
+  std::vector<RoughSpot> rough_spots;
 };
 
 /// Renders the nearest rectangle along each pixel's ray; `labels` gets the rectangle index (-1 for
@@ -59,8 +68,14 @@ inline pcl::PointCloud<pcl::PointXYZ> render(const std::vector<Rect>& rects,
         p.x = p.y = p.z = nan;
         continue;
       }
-      const double z =
-          best_t + cam.noise_per_m2 * best_t * best_t * noise(rng);  // ray z component is 1
+      double z = best_t + cam.noise_per_m2 * best_t * best_t * noise(rng);  // ray z component is 1
+      for (const auto& spot : cam.rough_spots) {
+        if ((best_t * ray - spot.centre).norm() > spot.radius_m) continue;
+        // Relief along the normal, seen along the ray: longer by 1/cos(incidence); z is 1/|ray| of
+        // that.
+        const double cos_incidence = std::abs(rects[best].normal().dot(ray.normalized()));
+        z += spot.rms_m * noise(rng) / cos_incidence / ray.norm();
+      }
       p.x = static_cast<float>(ray.x() * z);
       p.y = static_cast<float>(ray.y() * z);
       p.z = static_cast<float>(z);
