@@ -1,11 +1,10 @@
 #include "ferroclimb/perception/segmentation_image.h"
 
 #include <cmath>
-#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/atomic_file.h"
 #include "segment_geometry.h"
 
 namespace ferroclimb {
@@ -101,13 +100,7 @@ void writeSegmentationImage(const PlaneSegmentation& seg,
                   plane.normal.x(), plane.normal.y(), plane.normal.z(), plane.d, plane.area_m2);
     text(buf);
   }
-  const std::filesystem::path target(png_path);
-  const std::filesystem::path tmp =
-      target.parent_path() / ("." + target.filename().string() + ".partial.png");
-  if (!cv::imwrite(tmp.string(), img)) throw RunError(png_path + ": cannot write image");
-  std::error_code ec;
-  std::filesystem::rename(tmp, target, ec);
-  if (ec) throw RunError(png_path + ": cannot write image: " + ec.message());
+  writeFileAtomically(png_path, [&](const std::string& tmp) { return cv::imwrite(tmp, img); });
 }
 
 }  // namespace ferroclimb

@@ -24,8 +24,9 @@ namespace ferroclimb {
 
 struct SurfaceQualityConfig {
   double foot_diameter_m = 0.07;
-  /// The sensor's depth noise σ(Z) = noise_a_m + noise_b_per_m · Z². Unlike the segmenter's tolerance this must be
-  /// the sensor's true noise (for a stereo camera σ_disparity / (f · baseline)): what exceeds it is read as relief.
+  /// The sensor's depth noise σ(Z) = noise_a_m + noise_b_per_m · Z². Unlike the segmenter's
+  /// tolerance this must be the sensor's true noise (for a stereo camera σ_disparity / (f ·
+  /// baseline)): what exceeds it is read as relief.
   double noise_a_m = 0.0;
   double noise_b_per_m = 0.0036;
   double significance = 3.0;  ///< standard errors of the variance estimate before roughness counts
