@@ -92,6 +92,18 @@ std::vector<int> labelsFromPng(const std::string& path, const CameraInfo& camera
 
 }  // namespace
 
+std::string formatDouble(double value) {
+  if (value == 0.0) return "0";  // also turns -0 into 0
+  for (int digits = 6; digits <= 17; ++digits) {
+    std::ostringstream text;
+    text << std::setprecision(digits) << value;
+    if (std::strtod(text.str().c_str(), nullptr) == value) return text.str();
+  }
+  std::ostringstream text;
+  text << std::setprecision(17) << value;
+  return text.str();
+}
+
 std::string frameFileName(size_t index, const std::string& extension) {
   std::ostringstream name;
   name << std::setw(6) << std::setfill('0') << index << extension;
@@ -204,12 +216,13 @@ void writePosesCsv(const std::string& path, const std::vector<StampedPose>& pose
   std::ofstream out(path);
   if (!out) throw RunError(path + ": cannot write file");
   out << kPosesHeader << "\n";
-  out << std::setprecision(10);
   for (const auto& pose : poses) {
     const Eigen::Quaterniond q(pose.T_world_camera.rotation());
     const Eigen::Vector3d& p = pose.T_world_camera.translation();
-    out << pose.t_s << "," << p.x() << "," << p.y() << "," << p.z() << "," << q.w() << "," << q.x()
-        << "," << q.y() << "," << q.z() << "\n";
+    out << formatDouble(pose.t_s);
+    for (double value : {p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z()})
+      out << "," << formatDouble(value);
+    out << "\n";
   }
   out.flush();
   if (!out) throw RunError(path + ": cannot write file");

@@ -20,6 +20,10 @@ cv::Mat readDepthImage(const std::string& path);
 std::vector<TruthFace> readTruthFaces(const std::string& path);
 void writeTruthFaces(const std::string& path, const std::vector<TruthFace>& faces);
 
+/// The shortest decimal text that reads back as exactly `value` ("0.17", not
+/// "0.17000000000000001").
+std::string formatDouble(double value);
+
 /// Frame file name inside frames/ or truth/labels/: 000042.pcd.
 std::string frameFileName(size_t index, const std::string& extension);
 

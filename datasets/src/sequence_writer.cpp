@@ -49,33 +49,31 @@ void writeText(const std::string& path, const std::string& text) {
 }
 
 void emitVector(YAML::Emitter& out, const char* key, const Eigen::Vector3d& v) {
-  out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << v.x() << v.y() << v.z()
-      << YAML::EndSeq;
+  out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << formatDouble(v.x())
+      << formatDouble(v.y()) << formatDouble(v.z()) << YAML::EndSeq;
 }
 
 std::string cameraYaml(const CameraInfo& camera) {
   YAML::Emitter out;
-  out.SetDoublePrecision(10);
   out << YAML::Comment(
       "Depth camera of this sequence: pinhole intrinsics (pixels) and range limits (m)");
   out << YAML::BeginMap;
   out << YAML::Key << "width" << YAML::Value << camera.width;
   out << YAML::Key << "height" << YAML::Value << camera.height;
-  out << YAML::Key << "fx" << YAML::Value << camera.fx;
-  out << YAML::Key << "fy" << YAML::Value << camera.fy;
-  out << YAML::Key << "cx" << YAML::Value << camera.cx;
-  out << YAML::Key << "cy" << YAML::Value << camera.cy;
-  out << YAML::Key << "depth_scale" << YAML::Value << camera.depth_scale
+  out << YAML::Key << "fx" << YAML::Value << formatDouble(camera.fx);
+  out << YAML::Key << "fy" << YAML::Value << formatDouble(camera.fy);
+  out << YAML::Key << "cx" << YAML::Value << formatDouble(camera.cx);
+  out << YAML::Key << "cy" << YAML::Value << formatDouble(camera.cy);
+  out << YAML::Key << "depth_scale" << YAML::Value << formatDouble(camera.depth_scale)
       << YAML::Comment("m per PNG unit");
-  out << YAML::Key << "min_range_m" << YAML::Value << camera.min_range_m;
-  out << YAML::Key << "max_range_m" << YAML::Value << camera.max_range_m;
+  out << YAML::Key << "min_range_m" << YAML::Value << formatDouble(camera.min_range_m);
+  out << YAML::Key << "max_range_m" << YAML::Value << formatDouble(camera.max_range_m);
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }
 
 std::string metaYaml(const SequenceMeta& meta, size_t frame_count) {
   YAML::Emitter out;
-  out.SetDoublePrecision(10);
   out << YAML::BeginMap;
   out << YAML::Key << "format" << YAML::Value << 1;
   out << YAML::Key << "source" << YAML::Value << YAML::BeginMap;
@@ -89,7 +87,8 @@ std::string metaYaml(const SequenceMeta& meta, size_t frame_count) {
   out << YAML::EndMap;
   if (!meta.scene_file.empty()) out << YAML::Key << "scene" << YAML::Value << meta.scene_file;
   out << YAML::Key << "frame_count" << YAML::Value << frame_count;
-  if (meta.frame_rate_hz) out << YAML::Key << "frame_rate_hz" << YAML::Value << *meta.frame_rate_hz;
+  if (meta.frame_rate_hz)
+    out << YAML::Key << "frame_rate_hz" << YAML::Value << formatDouble(*meta.frame_rate_hz);
   out << YAML::Key << "units" << YAML::Value << YAML::Flow << YAML::BeginMap;
   out << YAML::Key << "length" << YAML::Value << "m" << YAML::Key << "time" << YAML::Value << "s";
   out << YAML::EndMap;
@@ -101,7 +100,6 @@ std::string metaYaml(const SequenceMeta& meta, size_t frame_count) {
 
 void writeTruthFaces(const std::string& path, const std::vector<TruthFace>& faces) {
   YAML::Emitter out;
-  out.SetDoublePrecision(10);
   out << YAML::Comment(
       "Ground-truth faces of the scene in the world frame. Plane: n·p + d = 0, n out of the "
       "steel.\n"
@@ -119,13 +117,13 @@ void writeTruthFaces(const std::string& path, const std::vector<TruthFace>& face
     out << YAML::Key << "type" << YAML::Value << (f.face.planar ? "plane" : "cylinder");
     if (f.face.planar) {
       emitVector(out, "normal", f.face.normal_world);
-      out << YAML::Key << "d" << YAML::Value << f.face.d + 0.0;  // + 0.0 turns -0 into 0
+      out << YAML::Key << "d" << YAML::Value << formatDouble(f.face.d);
     } else {
       emitVector(out, "axis_point", f.face.axis_point_world);
       emitVector(out, "axis", f.face.axis_world);
-      out << YAML::Key << "radius_m" << YAML::Value << f.face.radius_m;
+      out << YAML::Key << "radius_m" << YAML::Value << formatDouble(f.face.radius_m);
     }
-    out << YAML::Key << "area_m2" << YAML::Value << f.face.area_m2;
+    out << YAML::Key << "area_m2" << YAML::Value << formatDouble(f.face.area_m2);
     out << YAML::EndMap;
   }
   out << YAML::EndSeq << YAML::EndMap;
