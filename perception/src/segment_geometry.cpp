@@ -140,48 +140,54 @@ void computeCorners(PlaneSegmentation& seg, const pcl::PointCloud<pcl::PointXYZ>
       }
     }
   }
-  const double max_cos = std::cos(min_angle_deg / kRad);
   for (int ia = 0; ia < P; ++ia) {
     for (int ib = ia + 1; ib < P; ++ib) {
       const std::vector<Eigen::Vector3d>& midpoints = contacts[size_t(ia) * P + ib];
       if (midpoints.size() < 10) continue;
-      const PlaneSegment& a = seg.planes[ia];
-      const PlaneSegment& b = seg.planes[ib];
-      const double c = std::clamp(a.normal.dot(b.normal), -1.0, 1.0);
-      if (c > max_cos) continue;
-      const double side_b = a.distance(b.centroid), side_a = b.distance(a.centroid);
-      CornerLine line;
-      if (side_a > 0 && side_b > 0) {
-        line.type = CornerType::kConcave;
-      } else if (side_a < 0 && side_b < 0) {
-        line.type = CornerType::kConvex;
-      } else {
-        continue;
+      if (auto line = cornerBetween(seg.planes[ia], seg.planes[ib], midpoints, min_angle_deg)) {
+        seg.corners.push_back(*line);
       }
-      line.plane_a = a.id;
-      line.plane_b = b.id;
-      line.direction = a.normal.cross(b.normal).normalized();
-      Eigen::Vector3d m = Eigen::Vector3d::Zero();
-      for (const auto& p : midpoints) m += p;
-      m /= static_cast<double>(midpoints.size());
-      // The point on both planes closest to where the segments meet.
-      Eigen::Matrix<double, 3, 2> N;
-      N << a.normal, b.normal;
-      const Eigen::Vector2d dd(a.d, b.d);
-      line.point = m - N * (N.transpose() * N).ldlt().solve(N.transpose() * m + dd);
-      std::vector<double> t;
-      t.reserve(midpoints.size());
-      for (const auto& p : midpoints) t.push_back(line.direction.dot(p - line.point));
-      std::sort(t.begin(), t.end());
-      const double t0 = t[t.size() * 2 / 100], t1 = t[t.size() * 98 / 100];
-      line.start = line.point + t0 * line.direction;
-      line.end = line.point + t1 * line.direction;
-      const double t_closest = std::clamp(-line.direction.dot(line.point), t0, t1);
-      line.distance_m = (line.point + t_closest * line.direction).norm();
-      line.angle_deg = 180.0 - std::acos(c) * kRad;
-      seg.corners.push_back(line);
     }
   }
+}
+
+std::optional<CornerLine> cornerBetween(const PlaneSegment& a, const PlaneSegment& b,
+                                        const std::vector<Eigen::Vector3d>& midpoints,
+                                        double min_angle_deg) {
+  if (midpoints.empty()) return std::nullopt;
+  const double c = std::clamp(a.normal.dot(b.normal), -1.0, 1.0);
+  if (c > std::cos(min_angle_deg / kRad)) return std::nullopt;
+  const double side_b = a.distance(b.centroid), side_a = b.distance(a.centroid);
+  CornerLine line;
+  if (side_a > 0 && side_b > 0) {
+    line.type = CornerType::kConcave;
+  } else if (side_a < 0 && side_b < 0) {
+    line.type = CornerType::kConvex;
+  } else {
+    return std::nullopt;
+  }
+  line.plane_a = a.id;
+  line.plane_b = b.id;
+  line.direction = a.normal.cross(b.normal).normalized();
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  for (const auto& p : midpoints) m += p;
+  m /= static_cast<double>(midpoints.size());
+  // The point on both planes closest to where the segments meet.
+  Eigen::Matrix<double, 3, 2> N;
+  N << a.normal, b.normal;
+  const Eigen::Vector2d dd(a.d, b.d);
+  line.point = m - N * (N.transpose() * N).ldlt().solve(N.transpose() * m + dd);
+  std::vector<double> t;
+  t.reserve(midpoints.size());
+  for (const auto& p : midpoints) t.push_back(line.direction.dot(p - line.point));
+  std::sort(t.begin(), t.end());
+  const double t0 = t[t.size() * 2 / 100], t1 = t[t.size() * 98 / 100];
+  line.start = line.point + t0 * line.direction;
+  line.end = line.point + t1 * line.direction;
+  const double t_closest = std::clamp(-line.direction.dot(line.point), t0, t1);
+  line.distance_m = (line.point + t_closest * line.direction).norm();
+  line.angle_deg = 180.0 - std::acos(c) * kRad;
+  return line;
 }
 
 }  // namespace ferroclimb::perception_internal

@@ -6,6 +6,9 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include <optional>
+#include <vector>
+
 #include "ferroclimb/perception/planes.h"
 
 namespace ferroclimb::perception_internal {
@@ -26,6 +29,13 @@ Pinhole estimatePinhole(const pcl::PointCloud<pcl::PointXYZ>& cloud);
 
 /// Outer boundary polygon of each plane from its labelled pixels, back-projected onto the plane.
 void computeBoundaries(PlaneSegmentation& seg, const Pinhole& pinhole);
+
+/// The corner line of two planes that meet near `contact_points` (points where their segments
+/// touch), or nothing if they are closer to parallel than `min_angle_deg` or neither concave nor
+/// convex (one occludes the other).
+std::optional<CornerLine> cornerBetween(const PlaneSegment& a, const PlaneSegment& b,
+                                        const std::vector<Eigen::Vector3d>& contact_points,
+                                        double min_angle_deg);
 
 /// Corner lines between planes whose pixels come within `adjacency_px` of each other and whose
 /// normals differ by at least `min_angle_deg`. Concave when each plane lies on the free side of the
