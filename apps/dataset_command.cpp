@@ -1,14 +1,9 @@
 // ferroclimb dataset generate | show: synthetic depth sequences from a scene, and a picture of any
 // depth frame.
 
-#include <stdlib.h>    // mkstemps
-#include <sys/stat.h>  // umask
-#include <unistd.h>    // close
-
+#include <stdlib.h>  // mkstemps
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -20,6 +15,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "ferroclimb/core/atomic_file.h"
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/core/robot_model.h"
 #include "ferroclimb/datasets/scene.h"
@@ -115,38 +111,15 @@ std::string formatMetres(double value) {
   return s.str();
 }
 
-/// Writes a PNG so that `path` is either the old file or the complete new one: into a temporary
-/// file beside it, then renamed.
-void writePngAtomically(const std::string& path, const cv::Mat& image) {
-  std::string name = path + ".tmp-XXXXXX.png";
-  std::vector<char> buffer(name.begin(), name.end());
-  buffer.push_back('\0');
-  const int fd = mkstemps(buffer.data(), 4);
-  if (fd < 0)
-    throw InputError(path + ": cannot write there (" + std::string(std::strerror(errno)) + ")");
-  close(fd);
-  const std::string temporary(buffer.data());
-  // mkstemps makes the file private (0600); the picture should have the usual permissions.
-  const mode_t mask = umask(0);
-  umask(mask);
-  std::error_code ec;
-  fs::permissions(temporary, static_cast<fs::perms>(0666 & ~mask), ec);
-  bool written = false;
-  try {
-    written = cv::imwrite(temporary, image);
-  } catch (const cv::Exception&) {
-    written = false;
-  }
-  if (written) fs::rename(temporary, path, ec);
-  if (!written || ec) {
-    fs::remove(temporary, ec);
-    throw RunError(path + ": cannot write the PNG");
-  }
-}
-
 void runShow(const ShowArgs& args) {
   if (fs::path(args.out).extension() != ".png")
     throw InputError(args.out + ": --out must name a .png file");
+  const fs::path out_folder =
+      fs::path(args.out).has_parent_path() ? fs::path(args.out).parent_path() : fs::path(".");
+  if (!fs::is_directory(out_folder)) {
+    throw InputError(args.out + ": cannot write there: folder " + out_folder.string() +
+                     " does not exist");
+  }
   const std::optional<std::string> intrinsics =
       args.intrinsics.empty() ? std::nullopt : std::optional<std::string>(args.intrinsics);
   const Sequence sequence = Sequence::open(args.input, intrinsics);
@@ -164,7 +137,12 @@ void runShow(const ShowArgs& args) {
   std::string projection_note;
   if (frame.cloud_camera->height <= 1) {
     CameraInfo view = sequence.camera();
-    if (!view.hasIntrinsics() || view.width <= 0 || view.height <= 1) {
+    if (view.hasIntrinsics() && (view.width <= 1 || view.height <= 1)) {
+      // Intrinsics without an image size: the principal point is taken as the image centre.
+      view.width = static_cast<int>(std::lround(2 * view.cx + 1));
+      view.height = static_cast<int>(std::lround(2 * view.cy + 1));
+    }
+    if (!view.hasIntrinsics() || view.width <= 1 || view.height <= 1) {
       view = defaultIntrinsicsFor(*frame.cloud_camera);
       projection_note =
           "unorganized, projected with f=" + std::to_string(static_cast<int>(view.fx)) + " px";
@@ -288,7 +266,14 @@ void runShow(const ShowArgs& args) {
   }
   drawText(canvas, title.str(), {8, 21}, title_scale);
 
-  writePngAtomically(args.out, canvas);
+  // The picture appears complete or not at all.
+  writeFileAtomically(args.out, [&](const std::string& temporary) {
+    try {
+      return cv::imwrite(temporary, canvas);
+    } catch (const cv::Exception&) {
+      return false;
+    }
+  });
   std::cout << "wrote " << args.out << "\n";
 }
 

@@ -282,7 +282,8 @@ struct Sequence::Impl {
       single_cloud;  ///< single-file inputs are read at open() to know their size and intrinsics
 
   Cloud::Ptr loadFrameCloud(size_t i) const {
-    if (single_cloud) return single_cloud;
+    // A copy, so that a caller editing its frame does not change what the next frame(0) returns.
+    if (single_cloud) return std::make_shared<Cloud>(*single_cloud);
     const std::string& file = frame_files[i];
     Cloud::Ptr cloud =
         lowerExtension(file) == ".png" ? readDepthPng(file, camera) : readCloudFile(file);
@@ -319,7 +320,25 @@ Sequence Sequence::open(const std::string& path,
     if (!fs::exists(camera_path))
       throw InputError(camera_path + ": no such file (a sequence folder needs it)");
     impl->camera = readCameraInfo(camera_path, true);
-    if (intrinsics_path) impl->camera = readCameraInfo(*intrinsics_path, true);
+    if (intrinsics_path) {
+      // An intrinsics file replaces the pinhole model; the image size and range limits stay
+      // camera.yaml's.
+      CameraInfo replacement = readCameraInfo(*intrinsics_path);
+      if ((replacement.width > 0 && replacement.width != impl->camera.width) ||
+          (replacement.height > 0 && replacement.height != impl->camera.height)) {
+        throw InputError(*intrinsics_path + ": size " + std::to_string(replacement.width) + "×" +
+                         std::to_string(replacement.height) + " does not match " + camera_path +
+                         " (" + std::to_string(impl->camera.width) + "×" +
+                         std::to_string(impl->camera.height) + ")");
+      }
+      replacement.width = impl->camera.width;
+      replacement.height = impl->camera.height;
+      if (replacement.max_range_m <= 0) {
+        replacement.min_range_m = impl->camera.min_range_m;
+        replacement.max_range_m = impl->camera.max_range_m;
+      }
+      impl->camera = replacement;
+    }
 
     const fs::path frames_dir = dir / "frames";
     if (!fs::is_directory(frames_dir)) throw InputError(frames_dir.string() + ": no such folder");

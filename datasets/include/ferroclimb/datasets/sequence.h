@@ -24,8 +24,10 @@ using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 /// at integer coordinates; a point p_camera (optical frame: z forward, x right, y down) projects to
 /// u = fx·x/z + cx, v = fy·y/z + cy.
 struct CameraInfo {
-  int width = 0;   ///< pixels; for an unorganized cloud the number of points
-  int height = 0;  ///< pixels; 1 for an unorganized cloud
+  /// Image size in pixels. An unorganized cloud read without intrinsics has width = its number of
+  /// points and height = 1; with an intrinsics file that gives no size, both are 0.
+  int width = 0;
+  int height = 0;
   double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;  ///< pixels; fx = 0 when unknown
   double depth_scale = 0.001;  ///< metres per 16-bit PNG unit (RealSense convention: 0.001 = mm)
   double min_range_m = 0.0;    ///< 0 when unknown
