@@ -20,9 +20,49 @@ cv::Vec3b planeColour(int id) {
 
 }  // namespace
 
-void writeSegmentationImage(const PlaneSegmentation& seg,
-                            const pcl::PointCloud<pcl::PointXYZ>& cloud,
+namespace {
+
+// An unorganized cloud seen by a virtual 640 × 480 pinhole camera at the sensor origin, nearest
+// point per pixel, its labels carried along: the picture of an unorganized segmentation.
+void projectUnorganized(const PlaneSegmentation& seg, const pcl::PointCloud<pcl::PointXYZ>& cloud,
+                        PlaneSegmentation& image_seg, pcl::PointCloud<pcl::PointXYZ>& image_cloud) {
+  const int W = 640, H = 480;
+  double max_tan_x = 1e-3, max_tan_y = 1e-3;
+  for (const auto& p : cloud.points) {
+    if (!(p.z > 0.0f)) continue;
+    max_tan_x = std::max(max_tan_x, std::abs(double(p.x) / p.z));
+    max_tan_y = std::max(max_tan_y, std::abs(double(p.y) / p.z));
+  }
+  const double f = std::min((W / 2 - 1) / max_tan_x, (H / 2 - 1) / max_tan_y);
+  image_seg = seg;
+  image_seg.width = W;
+  image_seg.height = H;
+  image_seg.labels.assign(size_t(W) * H, -1);
+  image_cloud = pcl::PointCloud<pcl::PointXYZ>(W, H, pcl::PointXYZ(NAN, NAN, NAN));
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const auto& p = cloud.points[i];
+    if (!(p.z > 0.0f)) continue;
+    const int u = static_cast<int>(std::lround(f * p.x / p.z + W / 2.0));
+    const int v = static_cast<int>(std::lround(f * p.y / p.z + H / 2.0));
+    if (u < 0 || v < 0 || u >= W || v >= H) continue;
+    auto& q = image_cloud.at(u, v);
+    if (std::isfinite(q.z) && q.z <= p.z) continue;
+    q = p;
+    image_seg.labels[size_t(v) * W + u] = seg.labels[i];
+  }
+}
+
+}  // namespace
+
+void writeSegmentationImage(const PlaneSegmentation& input_seg,
+                            const pcl::PointCloud<pcl::PointXYZ>& input_cloud,
                             const std::string& png_path) {
+  PlaneSegmentation projected_seg;
+  pcl::PointCloud<pcl::PointXYZ> projected_cloud;
+  const bool organized = input_seg.height > 1;
+  if (!organized) projectUnorganized(input_seg, input_cloud, projected_seg, projected_cloud);
+  const PlaneSegmentation& seg = organized ? input_seg : projected_seg;
+  const pcl::PointCloud<pcl::PointXYZ>& cloud = organized ? input_cloud : projected_cloud;
   const int W = seg.width, H = seg.height;
   const int legend_w = 300;
   cv::Mat img(H, W + legend_w, CV_8UC3, cv::Scalar(30, 30, 30));

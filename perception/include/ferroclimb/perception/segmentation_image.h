@@ -11,8 +11,8 @@
 
 namespace ferroclimb {
 
-/// Writes the overlay as a PNG, atomically (a temporary file renamed into place). Throws RunError
-/// if it cannot.
+/// Writes the overlay as a PNG (an unorganized segmentation is drawn through a virtual camera at
+/// the sensor), atomically (a temporary file renamed into place). Throws RunError if it cannot.
 void writeSegmentationImage(const PlaneSegmentation& segmentation,
                             const pcl::PointCloud<pcl::PointXYZ>& cloud,
                             const std::string& png_path);

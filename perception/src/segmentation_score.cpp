@@ -1,0 +1,99 @@
+#include "ferroclimb/perception/segmentation_score.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace ferroclimb {
+
+SegmentationScore scoreSegmentation(const PlaneSegmentation& seg,
+                                    const std::vector<int>& truth_labels,
+                                    const std::vector<TruthPlane>& truth, double min_fraction,
+                                    double T) {
+  SegmentationScore score;
+  const size_t N = std::min(seg.labels.size(), truth_labels.size());
+  std::map<int, int> truth_size, detected_size;
+  std::map<std::pair<int, int>, int> overlap;  // (truth, detected) → pixels
+  for (size_t i = 0; i < N; ++i) {
+    const int t = truth_labels[i], d = seg.labels[i];
+    if (t >= 0) ++truth_size[t];
+    if (d >= 0) ++detected_size[d];
+    if (t >= 0 && d >= 0) ++overlap[{t, d}];
+  }
+  const double min_pixels = min_fraction * double(N);
+  std::map<int, const TruthPlane*> truth_by_id;
+  for (const auto& tp : truth) truth_by_id[tp.id] = &tp;
+  std::map<int, bool> detected_used;
+  for (const auto& [t, tsize] : truth_size) {
+    if (tsize < min_pixels) continue;
+    ++score.truth_regions;
+    // Detected regions that lie mostly (≥ T of their pixels) inside this truth region.
+    std::vector<std::pair<int, int>> inside;  // (detected, overlap)
+    for (const auto& [key, count] : overlap) {
+      if (key.first != t) continue;
+      if (count >= T * detected_size[key.second]) inside.emplace_back(key.second, count);
+    }
+    bool classified = false;
+    for (const auto& [d, count] : inside) {
+      if (count >= T * tsize) {  // one region covers it: correct detection
+        ++score.correct;
+        detected_used[d] = true;
+        classified = true;
+        const auto it = truth_by_id.find(t);
+        if (it != truth_by_id.end()) {
+          const PlaneSegment& p = seg.planes[d];
+          Eigen::Vector3d n = it->second->normal;
+          double dt = it->second->d;
+          if (n.dot(p.normal) < 0) {
+            n = -n;
+            dt = -dt;
+          }
+          PlaneError e;
+          e.truth_id = t;
+          e.plane_id = d;
+          e.normal_error_deg =
+              std::acos(std::clamp(n.dot(p.normal), -1.0, 1.0)) * 180.0 / 3.14159265358979323846;
+          e.offset_error_m = std::abs(p.d - dt);
+          e.mean_depth_m = p.mean_depth_m;
+          e.truth_pixels = tsize;
+          score.errors.push_back(e);
+        }
+        break;
+      }
+    }
+    if (classified) continue;
+    int covered = 0;
+    for (const auto& [d, count] : inside) covered += count;
+    if (inside.size() >= 2 && covered >= T * tsize) {
+      ++score.over_segmented;
+      for (const auto& [d, count] : inside) detected_used[d] = true;
+      continue;
+    }
+    // Under-segmentation: one detected region holding ≥ T of this truth region and of several truth
+    // regions.
+    bool under = false;
+    for (const auto& [key, count] : overlap) {
+      if (key.first != t || count < T * tsize) continue;
+      under = true;
+      detected_used[key.second] = true;
+    }
+    if (under) {
+      ++score.under_segmented;
+      continue;
+    }
+    ++score.missed;
+  }
+  for (const auto& [d, dsize] : detected_size) {
+    if (detected_used.count(d)) continue;
+    // A detection inside small (unscored) truth regions is not noise.
+    int in_small = 0;
+    for (const auto& [key, count] : overlap) {
+      if (key.second == d && truth_size[key.first] < min_pixels) in_small += count;
+    }
+    if (in_small >= T * dsize) continue;
+    ++score.noise;
+  }
+  return score;
+}
+
+}  // namespace ferroclimb
