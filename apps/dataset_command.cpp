@@ -93,7 +93,7 @@ cv::Vec3b labelColour(int id) {
 }
 
 void drawText(cv::Mat& image, const std::string& text, cv::Point origin, double scale = 0.5,
-              cv::Scalar colour = cv::Scalar(255, 255, 255)) {
+              const cv::Scalar& colour = cv::Scalar(255, 255, 255)) {
   cv::putText(image, text, origin, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3,
               cv::LINE_AA);
   cv::putText(image, text, origin, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);

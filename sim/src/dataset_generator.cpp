@@ -115,6 +115,7 @@ std::vector<StampedPose> orbitCameraPath(const SceneMesh& mesh, const DepthCamer
   while (distance < max_distance && anyInside(distance))
     distance = std::min(max_distance, distance * 1.1);
   std::vector<StampedPose> poses;
+  poses.reserve(frames);
   for (int i = 0; i < frames; ++i) {
     poses.push_back({timeOf(i, frame_rate_hz), lookAt(eyeAt(i, distance), centre, up)});
   }

@@ -47,6 +47,7 @@ void forEachRow(int height, int threads, const Body& body) {
   std::vector<std::thread> workers;
   std::exception_ptr error;
   std::mutex error_mutex;
+  workers.reserve(threads);
   for (int k = 0; k < threads; ++k) {
     workers.emplace_back([&, k] {
       try {

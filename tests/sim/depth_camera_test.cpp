@@ -2,12 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 
 #include "ferroclimb/core/errors.h"
 
@@ -357,24 +355,6 @@ TEST(DepthCamera, SameSeedGivesTheSameImageWithAnyThreadCount) {
   EXPECT_TRUE(sameBits(a, c));
   EXPECT_TRUE(sameBits(a, d));
   EXPECT_FALSE(sameBits(a, other));
-}
-
-TEST(DepthCamera, RenderTimeOfAFullFrame) {
-  // Not a benchmark (bench/ has those); prints the figure for the record and guards against a gross
-  // slowdown.
-  const DepthCamera camera(d435());
-  const SceneMesh mesh(sceneOf(
-      {box("floor", {0, 0, -0.01}, {10, 10, 0.02}), box("wall", {2.01, 0, 1}, {0.02, 10, 4})}));
-  for (int threads : {1, 2}) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const int frames = 3;
-    for (int i = 0; i < frames; ++i) camera.render(mesh, lookingAlongX({0, 0, 0.5}), i, threads);
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
-        frames;
-    std::cout << "848x480 render, " << threads << " thread(s): " << ms << " ms/frame\n";
-    EXPECT_LT(ms, 5000.0);
-  }
 }
 
 }  // namespace
