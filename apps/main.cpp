@@ -34,6 +34,8 @@ int main(int argc, char** argv) {
       "ferroclimb: perception, foothold planning and control for magnetic climbing quadrupeds"};
   app.require_subcommand(1);
   ferroclimb::apps::addDatasetCommand(app);
+  ferroclimb::apps::addPerceiveCommand(app);
+  ferroclimb::apps::addBenchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

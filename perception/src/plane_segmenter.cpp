@@ -1,6 +1,7 @@
 #include "ferroclimb/perception/plane_segmenter.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -295,6 +296,17 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
   auto& pm = impl_->pixel_moments;
   pm.assign(P, Moments{});
   auto& parea = impl_->pixel_area;
+  // Planes that may end up small enough to be dissolved (step 5) keep their pixel lists from this
+  // pass.
+  const double small_limit = cfg.absorb_max_fraction * double(W) * H;
+  std::vector<int> small_index(P, -1), small_ids;
+  for (size_t p = 0; p < P; ++p) {
+    if (regions[roots[p]].moments.n < 1.5 * small_limit) {
+      small_index[p] = static_cast<int>(small_ids.size());
+      small_ids.push_back(static_cast<int>(p));
+    }
+  }
+  std::vector<std::vector<int>> pixels(small_ids.size());
   parea.assign(P, 0.0);
   const double area_scale = pinhole.valid ? 1.0 / (pinhole.fx * pinhole.fy) : 0.0;
   // A cell is interior when it and its 8 neighbours belong to the same plane.
@@ -335,6 +347,11 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
           int32_t* labels = out.labels.data() + row;
           const uint8_t* ok = valid.data() + row;
           for (int u = u0; u < u1; ++u) labels[u] = ok[u] ? p : -1;
+          if (small_index[p] >= 0) {
+            for (int u = u0; u < u1; ++u) {
+              if (ok[u]) pixels[small_index[p]].push_back(static_cast<int>(row) + u);
+            }
+          }
         }
         const Moments& m = cells[ci].moments;
         pm[p].add(m);
@@ -367,6 +384,7 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
           if (best < 0) continue;
           out.labels[idx] = best;
           pm[best].add(p.x(), p.y(), p.z());
+          if (small_index[best] >= 0) pixels[small_index[best]].push_back(static_cast<int>(idx));
           const int k = static_cast<int>(std::find(cand, cand + nc, best) - cand);
           zz_local[k] += p.z() * p.z();
         }
@@ -390,37 +408,10 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
   // can fit a plane of their own, tilted between the two true surfaces; their pixels belong to
   // those surfaces.
   {
-    const double small_limit = cfg.absorb_max_fraction * double(W) * H;
-    std::vector<int> small_index(P, -1), small_ids;
-    for (size_t p = 0; p < P; ++p) {
-      if (pm[p].n > 0 && pm[p].n < small_limit) {
-        small_index[p] = static_cast<int>(small_ids.size());
-        small_ids.push_back(static_cast<int>(p));
-      }
-    }
-    // A plane's pixels lie within one cell of its region's cells: scan only that window of the
-    // image.
-    std::vector<std::vector<int>> pixels(small_ids.size());
-    for (size_t k = 0; k < small_ids.size(); ++k) {
-      const int p = small_ids[k];
-      int cx0 = CW, cy0 = CH, cx1 = -1, cy1 = -1;
-      for (int c = 0; c < CW * CH; ++c) {
-        if (cell_plane[c] != p) continue;
-        cx0 = std::min(cx0, c % CW);
-        cx1 = std::max(cx1, c % CW);
-        cy0 = std::min(cy0, c / CW);
-        cy1 = std::max(cy1, c / CW);
-      }
-      if (cx1 < 0) continue;
-      const int u0 = std::max(0, (cx0 - 1) * cs), u1 = std::min(W, (cx1 + 2) * cs);
-      const int v0 = std::max(0, (cy0 - 1) * cs), v1 = std::min(H, (cy1 + 2) * cs);
-      for (int v = v0; v < v1; ++v) {
-        const int32_t* row = out.labels.data() + size_t(v) * W;
-        for (int u = u0; u < u1; ++u) {
-          if (row[u] == p) pixels[k].push_back(v * W + u);
-        }
-      }
-    }
+    // Only planes still small after the pixel pass; their pixel lists were kept.
+    small_ids.erase(std::remove_if(small_ids.begin(), small_ids.end(),
+                                   [&](int p) { return !(pm[p].n > 0 && pm[p].n < small_limit); }),
+                    small_ids.end());
     std::sort(small_ids.begin(), small_ids.end(), [&](int a, int b) { return pm[a].n < pm[b].n; });
     std::vector<int> cand;
     std::vector<PlaneFit> cand_fit;
@@ -428,7 +419,7 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
       const std::vector<int>& px = pixels[small_index[p]];
       cand.clear();
       const int r = 3;
-      for (size_t i = 0; i < px.size(); i += 3) {
+      for (size_t i = 0; i < px.size(); i += 8) {
         const int u = px[i] % W, v = px[i] / W;
         const int probes[4][2] = {{u + r, v}, {u - r, v}, {u, v + r}, {u, v - r}};
         for (const auto& q : probes) {
@@ -457,9 +448,10 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
         }
         return best;
       };
-      size_t explained = 0;
-      for (int idx : px) explained += bestOf(idx) >= 0;
-      if (explained < cfg.absorb_explained_fraction * px.size()) continue;
+      // Decide on a sample of the pixels; most small planes on real data are not absorbed.
+      size_t explained = 0, sampled = 0;
+      for (size_t i = 0; i < px.size(); i += 4, ++sampled) explained += bestOf(px[i]) >= 0;
+      if (explained < cfg.absorb_explained_fraction * sampled) continue;
       for (int idx : px) {
         const int k = bestOf(idx);
         if (k < 0) {

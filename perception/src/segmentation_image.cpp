@@ -74,6 +74,12 @@ void writeSegmentationImage(const PlaneSegmentation& input_seg,
     }
   }
   const float zr = std::max(1e-3f, zmax - zmin);
+  // Colours per label, made once: converting per pixel costs more than the segmentation.
+  std::vector<cv::Vec3i> palette;
+  auto planeColourOf = [](int id) {
+    const cv::Vec3b c = planeColour(id);
+    return cv::Vec3i(c[0], c[1], c[2]);
+  };
   for (int v = 0; v < H; ++v) {
     for (int u = 0; u < W; ++u) {
       const auto& p = cloud.points[size_t(v) * W + u];
@@ -84,10 +90,12 @@ void writeSegmentationImage(const PlaneSegmentation& input_seg,
       }
       const uchar g = static_cast<uchar>(220 - 160 * (p.z - zmin) / zr);
       const int l = seg.labels[size_t(v) * W + u];
+      if (l >= static_cast<int>(palette.size())) palette.resize(l + 1, cv::Vec3i(-1, -1, -1));
+      if (l >= 0 && palette[l][0] < 0) palette[l] = planeColourOf(l);
       if (l < 0) {
         px = cv::Vec3b(g, g, g);
       } else {
-        const cv::Vec3b c = planeColour(l);
+        const cv::Vec3i& c = palette[l];
         for (int k = 0; k < 3; ++k) px[k] = static_cast<uchar>(0.35 * g + 0.65 * c[k]);
       }
     }

@@ -24,8 +24,11 @@ SegmentationScore scoreSegmentation(const PlaneSegmentation& seg,
   std::map<int, const TruthPlane*> truth_by_id;
   for (const auto& tp : truth) truth_by_id[tp.id] = &tp;
   std::map<int, bool> detected_used;
+  // Scored: truth ids listed in `truth` (planes) that cover enough of the image. Other truth ids
+  // (curved faces, slivers) are neither scored nor make detections on them noise.
+  auto scored = [&](int t) { return truth_by_id.count(t) && truth_size[t] >= min_pixels; };
   for (const auto& [t, tsize] : truth_size) {
-    if (tsize < min_pixels) continue;
+    if (!scored(t)) continue;
     ++score.truth_regions;
     // Detected regions that lie mostly (≥ T of their pixels) inside this truth region.
     std::vector<std::pair<int, int>> inside;  // (detected, overlap)
@@ -85,10 +88,10 @@ SegmentationScore scoreSegmentation(const PlaneSegmentation& seg,
   }
   for (const auto& [d, dsize] : detected_size) {
     if (detected_used.count(d)) continue;
-    // A detection inside small (unscored) truth regions is not noise.
+    // A detection inside unscored truth regions is not noise.
     int in_small = 0;
     for (const auto& [key, count] : overlap) {
-      if (key.second == d && truth_size[key.first] < min_pixels) in_small += count;
+      if (key.second == d && !scored(key.first)) in_small += count;
     }
     if (in_small >= T * dsize) continue;
     ++score.noise;
