@@ -1,0 +1,19 @@
+#pragma once
+// Benchmarks run by `ferroclimb bench NAME [ARGS...]`. Each prints its figures beside the baseline
+// measured in the same run and returns the program's exit code (0 ok, 1 failed run, 2 bad input).
+
+#include <string>
+#include <vector>
+
+namespace ferroclimb::bench {
+
+/// `ferroclimb bench mapping`: SurfaceMap integration against plain OctoMap insertPointCloud on the
+/// same simulated posed frames (frames per second, ratio, surface coverage, normal error).
+int runMappingBench(const std::vector<std::string>& args);
+
+/// `ferroclimb bench perception`: our plane segmentation against PCL's OrganizedMultiPlaneSegmentation with
+/// integral-image normals on the same real and simulated frames: time per frame, ratio, and accuracy against the
+/// simulated frames' ground truth.
+int runPerceptionBench(const std::vector<std::string>& args);
+
+}  // namespace ferroclimb::bench
