@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   ferroclimb::apps::addDatasetCommand(app);
   ferroclimb::apps::addPerceiveCommand(app);
+  ferroclimb::apps::addRunCommand(app);
   ferroclimb::apps::addBenchCommand(app);
   try {
     app.parse(argc, argv);

@@ -146,33 +146,13 @@ std::vector<BenchFrame> simulatedFrames(const std::string& data_dir,
       b.group = "sim D435 848x480";
       b.name = name + "#" + std::to_string(i);
       b.cloud.reset(new pcl::PointCloud<pcl::PointXYZ>(std::move(image.cloud_camera)));
-      // Faces of different solids that lie in one plane (a wooden strip flush with the steel plates beside it) are
-      // one surface to a depth camera: they share one truth id, the first such face's.
-      std::vector<int> truth_id(mesh.faces().size(), -1);
-      const Eigen::Matrix3d R_cw = T_wc.linear().transpose();
+      std::vector<TruthPlane> planes_world;
       for (size_t f = 0; f < mesh.faces().size(); ++f) {
         const SceneFace& face = mesh.faces()[f];
-        if (!face.planar) continue;
-        truth_id[f] = static_cast<int>(f);
-        for (size_t g = 0; g < f; ++g) {
-          const SceneFace& other = mesh.faces()[g];
-          if (other.planar && other.normal_world.dot(face.normal_world) > std::cos(1e-3) &&
-              std::abs(other.d - face.d) < 1e-3) {
-            truth_id[f] = truth_id[g];
-            break;
-          }
-        }
-        if (truth_id[f] != static_cast<int>(f)) continue;
-        TruthPlane t;
-        t.id = static_cast<int>(f);
-        t.normal = R_cw * face.normal_world;
-        t.d = face.d + face.normal_world.dot(T_wc.translation());
-        b.truth.push_back(t);
+        if (face.planar) planes_world.push_back({static_cast<int>(f), face.normal_world, face.d});
       }
       b.truth_labels = image.face_ids;
-      for (int& l : b.truth_labels) {
-        if (l >= 0 && truth_id[l] >= 0) l = truth_id[l];
-      }
+      b.truth = truthInCameraFrame(planes_world, T_wc, b.truth_labels);
       frames.push_back(std::move(b));
     }
   }

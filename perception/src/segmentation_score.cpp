@@ -6,6 +6,36 @@
 
 namespace ferroclimb {
 
+std::vector<TruthPlane> truthInCameraFrame(const std::vector<TruthPlane>& planes_world,
+                                           const Eigen::Isometry3d& T_wc,
+                                           std::vector<int>& labels) {
+  std::map<int, int> alias;  // truth id → id it is merged under
+  std::vector<TruthPlane> out;
+  const Eigen::Matrix3d R_cw = T_wc.linear().transpose();
+  for (size_t i = 0; i < planes_world.size(); ++i) {
+    const TruthPlane& p = planes_world[i];
+    alias[p.id] = p.id;
+    for (size_t j = 0; j < i; ++j) {
+      const TruthPlane& q = planes_world[j];
+      if (q.normal.dot(p.normal) > std::cos(1e-3) && std::abs(q.d - p.d) < 1e-3) {
+        alias[p.id] = alias[q.id];
+        break;
+      }
+    }
+    if (alias[p.id] != p.id) continue;
+    TruthPlane c;
+    c.id = p.id;
+    c.normal = R_cw * p.normal;
+    c.d = p.d + p.normal.dot(T_wc.translation());
+    out.push_back(c);
+  }
+  for (int& l : labels) {
+    const auto it = alias.find(l);
+    if (it != alias.end()) l = it->second;
+  }
+  return out;
+}
+
 SegmentationScore scoreSegmentation(const PlaneSegmentation& seg,
                                     const std::vector<int>& truth_labels,
                                     const std::vector<TruthPlane>& truth, double min_fraction,

@@ -4,7 +4,7 @@
 // noise regions at an overlap tolerance T, plus the plane errors (normal angle, offset) of each
 // correctly detected truth plane.
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <vector>
 
 #include "ferroclimb/perception/planes.h"
@@ -37,6 +37,14 @@ struct SegmentationScore {
   std::vector<PlaneError> errors;  ///< one per correct detection
   double correctRate() const { return truth_regions > 0 ? double(correct) / truth_regions : 1.0; }
 };
+
+/// Ground truth of one frame from world-frame truth planes: the planes moved into the camera frame
+/// (T_world_camera), and planes that coincide in the world (faces of different solids flush with
+/// each other, one surface to a depth camera) merged under the first one's id, `labels` rewritten
+/// to match.
+std::vector<TruthPlane> truthInCameraFrame(const std::vector<TruthPlane>& planes_world,
+                                           const Eigen::Isometry3d& T_world_camera,
+                                           std::vector<int>& labels);
 
 /// `truth_labels` holds a truth id per pixel (-1 none), the same size as seg.labels. Truth regions
 /// smaller than `min_fraction` of the image are not scored (nor are detections inside them counted
