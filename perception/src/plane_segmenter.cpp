@@ -154,6 +154,64 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
       cell.planar = cell.fit.rms <= cfg.cell_rms_factor * sigma(cell.fit.centroid.z());
     }
   }
+  // Far away the depth noise can exceed a cell's width: its points form a slab thicker along the
+  // ray than across it, and their least-squares "plane" lies along the ray. Such a cell takes the
+  // plane of the smallest block of 2×2, 4×4 or 8×8 cells around it that is wide enough for the
+  // noise and planar; it keeps its own centroid.
+  // Block fits are computed once per block, when a cell first needs them.
+  struct BlockFit {
+    bool done = false;
+    bool usable = false;  // enough cells
+    PlaneFit fit;
+  };
+  std::array<std::vector<BlockFit>, 3> block_fits;  // blocks of 2, 4, 8 cells
+  auto blockFit = [&](int level, int cx, int cy) -> const BlockFit& {
+    const int block = 2 << level;
+    const int BW = (CW + block - 1) / block;
+    auto& fits = block_fits[level];
+    if (fits.empty()) fits.resize(size_t(BW) * ((CH + block - 1) / block));
+    BlockFit& b = fits[size_t(cy / block) * BW + cx / block];
+    if (b.done) return b;
+    b.done = true;
+    const int bx = (cx / block) * block, by = (cy / block) * block;
+    Moments m;
+    int filled = 0;
+    for (int y = by; y < std::min(CH, by + block); ++y) {
+      for (int x = bx; x < std::min(CW, bx + block); ++x) {
+        const Moments& cm = cells[size_t(y) * CW + x].moments;
+        if (cm.n < 6.0) continue;
+        m.add(cm);
+        ++filled;
+      }
+    }
+    b.usable = filled >= block * block / 2;
+    if (b.usable) b.fit = fitPlane(m);
+    return b;
+  };
+  for (int cy = 0; cy < CH; ++cy) {
+    for (int cx = 0; cx < CW; ++cx) {
+      Cell& cell = cells[size_t(cy) * CW + cx];
+      if (!(cell.fit.n > 0.0)) continue;  // too few valid pixels: no plane of its own either
+      const double noise = sigma(cell.fit.centroid.z());
+      if (cell.fit.spread >= cfg.min_spread_noise_ratio * noise) continue;
+      cell.planar = false;
+      for (int level = 0; level < 3; ++level) {
+        const BlockFit& b = blockFit(level, cx, cy);
+        if (!b.usable) break;
+        if (b.fit.spread < cfg.min_spread_noise_ratio * noise) continue;
+        if (b.fit.rms <= cfg.cell_rms_factor * noise) {
+          const Eigen::Vector3d c = cell.fit.centroid;
+          const double n = cell.fit.n;
+          cell.fit = b.fit;
+          cell.fit.centroid = c;
+          cell.fit.d = -b.fit.normal.dot(c);
+          cell.fit.n = n;
+          cell.planar = true;
+        }
+        break;
+      }
+    }
+  }
   out.timing_ms["cells"] = msSince(t0);
 
   // 2. Region growing over planar cells, best cells first.
@@ -171,6 +229,12 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
   regions.clear();
   auto& queue = impl_->queue;
   const double grow_normal = cfg.grow_normal_deg * kDeg;
+  // A region's plane is refitted from its cells' moments once they spread wide enough for the
+  // noise; before that it keeps the (block-fitted) plane of its seed.
+  auto refitRegion = [&](Region& region) {
+    const PlaneFit f = fitPlane(region.moments);
+    if (f.spread >= cfg.min_spread_noise_ratio * sigma(f.centroid.z())) region.fit = f;
+  };
   std::vector<char> seeded(size_t(CW) * CH, 0);
   for (int seed : order) {
     if (cells[seed].region >= 0 || seeded[seed]) continue;
@@ -207,12 +271,12 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
         ++region.cells;
         queue.push_back(j);
         if (region.cells >= next_refit) {
-          region.fit = fitPlane(region.moments);
+          refitRegion(region);
           next_refit = region.cells + std::max(1, region.cells / 4);
         }
       }
     }
-    region.fit = fitPlane(region.moments);
+    refitRegion(region);
     if (region.cells < cfg.min_region_cells) {
       for (int c : queue) cells[c].region = -1;
       continue;  // the cells stay seeded: they do not start a region of their own again
@@ -322,83 +386,194 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
     }
     return true;
   };
+  // Interior cells take their moments whole; the rest (boundary cells) are assigned pixel by pixel,
+  // twice: first against the planes of the cell regions, then against the planes refitted from all
+  // assigned pixels. A thin surface (a stiffener's face a few cells wide) has few clean cells, so
+  // its region plane is poor until refitted.
+  struct BoundaryCell {
+    int ci;
+    int nc;
+    int cand[9];
+  };
+  std::vector<BoundaryCell> boundary_cells;
+  std::vector<Moments> pm_interior(P), pm_boundary(P);
+  std::vector<double> area_interior(P, 0.0), area_boundary(P, 0.0);
+  std::vector<std::vector<int>> pixels_boundary(small_ids.size());
   for (int cy = 0; cy < CH; ++cy) {
     for (int cx = 0; cx < CW; ++cx) {
-      int cand[9];
-      int nc = 0;
+      BoundaryCell bc;
+      bc.ci = cy * CW + cx;
+      bc.nc = 0;
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dx = -1; dx <= 1; ++dx) {
           const int nx = cx + dx, ny = cy + dy;
           if (nx < 0 || ny < 0 || nx >= CW || ny >= CH) continue;
           const int p = cell_plane[size_t(ny) * CW + nx];
-          if (p >= 0 && std::find(cand, cand + nc, p) == cand + nc) cand[nc++] = p;
+          if (p >= 0 && std::find(bc.cand, bc.cand + bc.nc, p) == bc.cand + bc.nc)
+            bc.cand[bc.nc++] = p;
         }
       }
-      if (nc == 0) continue;
-      const int v0 = cy * cs, v1 = std::min(H, v0 + cs);
-      const int u0 = cx * cs, u1 = std::min(W, u0 + cs);
-      const size_t ci = size_t(cy) * CW + cx;
-      if (nc == 1 && cell_plane[ci] == cand[0] && cells[ci].planar && interior(cx, cy)) {
-        // Inside a region a planar cell's pixels all lie within noise of the plane: take the cell's
-        // moments whole.
-        const int p = cand[0];
-        for (int v = v0; v < v1; ++v) {
-          const size_t row = size_t(v) * W;
-          int32_t* labels = out.labels.data() + row;
-          const uint8_t* ok = valid.data() + row;
-          for (int u = u0; u < u1; ++u) labels[u] = ok[u] ? p : -1;
-          if (small_index[p] >= 0) {
-            for (int u = u0; u < u1; ++u) {
-              if (ok[u]) pixels[small_index[p]].push_back(static_cast<int>(row) + u);
-            }
-          }
-        }
-        const Moments& m = cells[ci].moments;
-        pm[p].add(m);
-        if (area_scale > 0.0) {
-          const Eigen::Vector3d c = m.mean();
-          const double cos_incidence =
-              std::abs(region_planes[p].normal.dot(c)) / c.norm();  // ray ≈ centroid
-          parea[p] += m.zz * area_scale / std::max(cos_incidence, 0.05);
-        }
+      if (bc.nc == 0) continue;
+      const size_t ci = bc.ci;
+      if (!(bc.nc == 1 && cell_plane[ci] == bc.cand[0] && cells[ci].planar && interior(cx, cy))) {
+        boundary_cells.push_back(bc);
         continue;
       }
+      // Inside a region a planar cell's pixels all lie within noise of the plane: take the cell's
+      // moments whole.
+      const int v0 = cy * cs, v1 = std::min(H, v0 + cs);
+      const int u0 = cx * cs, u1 = std::min(W, u0 + cs);
+      const int p = bc.cand[0];
+      for (int v = v0; v < v1; ++v) {
+        const size_t row = size_t(v) * W;
+        int32_t* labels = out.labels.data() + row;
+        const uint8_t* ok = valid.data() + row;
+        for (int u = u0; u < u1; ++u) labels[u] = ok[u] ? p : -1;
+        if (small_index[p] >= 0) {
+          for (int u = u0; u < u1; ++u) {
+            if (ok[u]) pixels[small_index[p]].push_back(static_cast<int>(row) + u);
+          }
+        }
+      }
+      const Moments& m = cells[ci].moments;
+      pm_interior[p].add(m);
+      if (area_scale > 0.0) {
+        const Eigen::Vector3d c = m.mean();
+        const double cos_incidence =
+            std::abs(region_planes[p].normal.dot(c)) / c.norm();  // ray ≈ centroid
+        area_interior[p] += m.zz * area_scale / std::max(cos_incidence, 0.05);
+      }
+    }
+  }
+  auto assignBoundary = [&](const std::vector<PlaneFit>& planes) {
+    std::fill(pm_boundary.begin(), pm_boundary.end(), Moments{});
+    std::fill(area_boundary.begin(), area_boundary.end(), 0.0);
+    for (auto& list : pixels_boundary) list.clear();
+    for (const BoundaryCell& bc : boundary_cells) {
+      const int cx = bc.ci % CW, cy = bc.ci / CW;
+      const int v0 = cy * cs, v1 = std::min(H, v0 + cs);
+      const int u0 = cx * cs, u1 = std::min(W, u0 + cs);
       double zz_local[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
       for (int v = v0; v < v1; ++v) {
         for (int u = u0; u < u1; ++u) {
           const size_t idx = size_t(v) * W + u;
+          if (!valid[idx]) continue;
           const pcl::PointXYZ& pt = pts[idx];
-          if (!std::isfinite(pt.z) || pt.z <= 0.0f) continue;
           const Eigen::Vector3d p(pt.x, pt.y, pt.z);
-          const double tol = cfg.pixel_distance_factor * sigma(p.z());
-          int best = -1;
-          double best_dist = tol;
-          for (int k = 0; k < nc; ++k) {
-            const PlaneFit& f = region_planes[cand[k]];
+          double best_dist = cfg.pixel_distance_factor * sigma(p.z());
+          int best_k = -1;
+          for (int k = 0; k < bc.nc; ++k) {
+            const PlaneFit& f = planes[bc.cand[k]];
             const double dist = std::abs(f.normal.dot(p) + f.d);
             if (dist <= best_dist) {
               best_dist = dist;
-              best = cand[k];
+              best_k = k;
             }
           }
-          if (best < 0) continue;
+          if (best_k < 0) {
+            out.labels[idx] = -1;
+            continue;
+          }
+          const int best = bc.cand[best_k];
           out.labels[idx] = best;
-          pm[best].add(p.x(), p.y(), p.z());
-          if (small_index[best] >= 0) pixels[small_index[best]].push_back(static_cast<int>(idx));
-          const int k = static_cast<int>(std::find(cand, cand + nc, best) - cand);
-          zz_local[k] += p.z() * p.z();
+          pm_boundary[best].add(p.x(), p.y(), p.z());
+          if (small_index[best] >= 0)
+            pixels_boundary[small_index[best]].push_back(static_cast<int>(idx));
+          zz_local[best_k] += p.z() * p.z();
         }
       }
       // A pixel covers z²/(fx·fy)/cos(incidence); the incidence varies little across a cell.
       if (area_scale > 0.0) {
-        const Eigen::Vector3d ray(0.5 * (u0 + u1) - pinhole.cx, 0.5 * (v0 + v1) - pinhole.cy,
-                                  pinhole.fx);
-        for (int k = 0; k < nc; ++k) {
+        const Eigen::Vector3d ray =
+            Eigen::Vector3d(0.5 * (u0 + u1) - pinhole.cx, 0.5 * (v0 + v1) - pinhole.cy, pinhole.fx)
+                .normalized();
+        for (int k = 0; k < bc.nc; ++k) {
           if (zz_local[k] == 0.0) continue;
-          const double cos_incidence =
-              std::abs(region_planes[cand[k]].normal.dot(ray.normalized()));
-          parea[cand[k]] += zz_local[k] * area_scale / std::max(cos_incidence, 0.05);
+          const double cos_incidence = std::abs(planes[bc.cand[k]].normal.dot(ray));
+          area_boundary[bc.cand[k]] += zz_local[k] * area_scale / std::max(cos_incidence, 0.05);
         }
+      }
+    }
+  };
+  assignBoundary(region_planes);
+  std::vector<PlaneFit> refit(P);
+  for (size_t p = 0; p < P; ++p) {
+    Moments m = pm_interior[p];
+    m.add(pm_boundary[p]);
+    refit[p] = m.n >= 3 ? fitPlane(m) : region_planes[p];
+  }
+  assignBoundary(refit);
+  for (size_t p = 0; p < P; ++p) {
+    pm[p] = pm_interior[p];
+    pm[p].add(pm_boundary[p]);
+    parea[p] = area_interior[p] + area_boundary[p];
+  }
+  for (size_t k = 0; k < pixels.size(); ++k) {
+    pixels[k].insert(pixels[k].end(), pixels_boundary[k].begin(), pixels_boundary[k].end());
+  }
+  // Planes that meet in a boundary cell merge when one plane fits their pixels as well as each fits
+  // its own: far from the sensor a surface's cells are too noisy to grow as one region, but its
+  // pieces fit together. The test is on the residuals, so parallel surfaces a step apart or
+  // surfaces meeting at an angle stay apart.
+  {
+    std::vector<int> root(P);
+    std::iota(root.begin(), root.end(), 0);
+    auto find = [&](int a) {
+      while (root[a] != a) a = root[a] = root[root[a]];
+      return a;
+    };
+    const double cos_max = std::cos(cfg.pixel_merge_max_angle_deg * kDeg);
+    bool merged_any = false;
+    // Each adjacent pair once; plane fits cached and refreshed only when a plane grows by a merge.
+    std::vector<std::pair<int, int>> pairs;
+    for (const BoundaryCell& bc : boundary_cells) {
+      for (int i = 0; i < bc.nc; ++i) {
+        for (int j = i + 1; j < bc.nc; ++j) {
+          pairs.emplace_back(std::min(bc.cand[i], bc.cand[j]), std::max(bc.cand[i], bc.cand[j]));
+        }
+      }
+    }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    std::vector<PlaneFit> fit(P);
+    std::vector<char> fit_valid(P, 0);
+    auto fitOf = [&](int p) -> const PlaneFit& {
+      if (!fit_valid[p]) {
+        fit[p] = fitPlane(pm[p]);
+        fit_valid[p] = 1;
+      }
+      return fit[p];
+    };
+    for (const auto& [pa, pb] : pairs) {
+      int a = find(pa), b = find(pb);
+      if (a == b || pm[a].n < 3 || pm[b].n < 3) continue;
+      const PlaneFit& fa = fitOf(a);
+      const PlaneFit& fb = fitOf(b);
+      if (fa.normal.dot(fb.normal) < cos_max) continue;
+      Moments m = pm[a];
+      m.add(pm[b]);
+      const PlaneFit fm = fitPlane(m);
+      if (fm.rms > cfg.pixel_merge_rms_ratio * std::max(fa.rms, fb.rms)) continue;
+      if (pm[b].n > pm[a].n) std::swap(a, b);
+      root[b] = a;
+      pm[a] = m;
+      pm[b] = Moments{};
+      fit[a] = fm;
+      parea[a] += parea[b];
+      parea[b] = 0.0;
+      if (small_index[a] >= 0 && small_index[b] >= 0) {
+        auto& la = pixels[small_index[a]];
+        auto& lb = pixels[small_index[b]];
+        la.insert(la.end(), lb.begin(), lb.end());
+        lb.clear();
+      } else if (small_index[b] >= 0) {
+        pixels[small_index[b]].clear();  // a is large: b's pixels need no list any more
+      }
+      merged_any = true;
+    }
+    if (merged_any) {
+      for (auto& l : out.labels) {
+        if (l >= 0) l = find(l);
       }
     }
   }

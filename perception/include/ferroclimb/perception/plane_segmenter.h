@@ -26,7 +26,11 @@ struct PlaneSegmenterConfig {
   /// 0.0029 Z²).
   double noise_a_m = 0.001;
   double noise_b_per_m = 0.0036;
-  double cell_rms_factor = 2.0;   ///< a cell is planar if its RMS residual ≤ factor · σ(Z)
+  double cell_rms_factor = 2.0;  ///< a cell is planar if its RMS residual ≤ factor · σ(Z)
+  /// A cell's plane is trusted only if its points spread across it by this many noise σ; otherwise
+  /// the cell takes the plane of the 2×2, 4×4 or 8×8 block of cells around it (far surfaces, where
+  /// noise exceeds a cell's width).
+  double min_spread_noise_ratio = 1.0;
   double grow_normal_deg = 12.0;  ///< normals of a cell and its region agree within this
   double grow_distance_factor =
       4.0;  ///< a cell's centroid lies within factor · σ(Z) of the region's plane
@@ -38,8 +42,13 @@ struct PlaneSegmenterConfig {
   /// Planes smaller than this fraction of the image are dissolved into larger neighbouring planes
   /// when those explain at least absorb_explained_fraction of their pixels (cells straddling a
   /// corner fit tilted planes).
-  double absorb_max_fraction = 0.02;
+  double absorb_max_fraction = 0.05;
   double absorb_explained_fraction = 0.8;
+  /// Planes meeting in a boundary cell merge when their normals are within this angle and one plane
+  /// fits the pixels of both with an RMS no more than pixel_merge_rms_ratio times the larger of
+  /// their own.
+  double pixel_merge_max_angle_deg = 20.0;
+  double pixel_merge_rms_ratio = 1.1;
   bool compute_boundaries = true;
   bool compute_corners = true;
   double corner_min_angle_deg = 30.0;  ///< planes closer to parallel than this make no corner
