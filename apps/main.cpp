@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   ferroclimb::apps::addDatasetCommand(app);
   ferroclimb::apps::addPerceiveCommand(app);
   ferroclimb::apps::addRunCommand(app);
+  ferroclimb::apps::addMapCommand(app);
   ferroclimb::apps::addBenchCommand(app);
   try {
     app.parse(argc, argv);

@@ -63,6 +63,7 @@ struct Options {
   std::uint64_t seed = 1;
   std::string robot;
   double max_range = 3.0;
+  int pixel_stride = 0;
 };
 
 /// Surface voxels of a plain OcTree: its occupied leaves, with PCA normals of their neighbours.
@@ -154,9 +155,10 @@ int run(const Options& opt) {
     const auto q = assessSurfaceQuality(clouds[i], segs[i], robot.adhesion());
     quality_ms.push_back(1e3 * secondsSince(t0));
     for (const SegmentQuality& s : q) qualities[i].push_back(std::clamp(s.adhesion, 0.0, 1.0));
-    // The true surface this frame saw, within the same range crop as both maps.
+    // The true surface this frame saw (pixels with a return), within both maps' range crop.
     for (int v = 0; v < image.height; v += 2)
       for (int u = 0; u < image.width; u += 2) {
+        if (!std::isfinite(image.cloud_camera.at(u, v).z)) continue;
         const float z = image.trueDepth(u, v);
         if (!(z > 0.f) || z > opt.max_range) continue;
         const Eigen::Vector3d p_camera((u - info.cx) / info.fx * z, (v - info.cy) / info.fy * z, z);
@@ -170,6 +172,7 @@ int run(const Options& opt) {
   SurfaceMapConfig config;
   config.resolution_m = opt.resolution;
   config.max_range_m = opt.max_range;
+  config.pixel_stride = opt.pixel_stride;
   SurfaceMap map(config);
   std::vector<double> ours_ms;
   IntegrationStats sum;
@@ -272,6 +275,9 @@ int runMappingBench(const std::vector<std::string>& args) {
                  "frames given to plain insertPointCloud (default: all)");
   app.add_option("--resolution", opt.resolution, "voxel size, m")->capture_default_str();
   app.add_option("--max-range", opt.max_range, "range crop for both maps, m")
+      ->capture_default_str();
+  app.add_option("--pixel-stride", opt.pixel_stride,
+                 "SurfaceMap pixel stride (0 adaptive, 1 every pixel)")
       ->capture_default_str();
   app.add_option("--path", opt.path, "straight | orbit | poses.csv")->capture_default_str();
   app.add_option("--seed", opt.seed, "camera noise seed")->capture_default_str();

@@ -93,6 +93,11 @@ void DepthPyramid::build(const std::vector<float>& depth, int width, int height)
   levels_.resize(l + 1);
 }
 
+float DepthPyramid::levelMax(int level, int x, int y) const {
+  const Level& lv = levels_[level];
+  return lv.max[size_t(y) * lv.w + x];
+}
+
 void DepthPyramid::range(int u0, int v0, int u1, int v1, float& dmin, float& dmax) const {
   size_t l = 0;
   while (l + 1 < levels_.size() && (((u1 >> l) - (u0 >> l)) > 3 || ((v1 >> l) - (v0 >> l)) > 3))
@@ -209,7 +214,7 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
     }
   }
   const bool carving = intrinsics != nullptr;
-  if (carving) depth_.assign(npts, 0.f);
+  if (carving) depth_.resize(npts);
 
   const Eigen::Matrix3d R_world_camera = T_world_camera.linear();
   const Eigen::Vector3d t_world_camera = T_world_camera.translation();
@@ -234,15 +239,37 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
   const Eigen::Matrix3f R = R_world_camera.cast<float>();
   const Eigen::Vector3f t = t_world_camera.cast<float>();
   const bool has_labels = !seg.labels.empty();
+  // Every pixel's depth for carving (also pixels the aggregation skips), and its pyramids, which
+  // also choose the aggregation's pixel stride.
+  int valid = 0;
+  for (size_t i = 0; i < npts; ++i) {
+    const pcl::PointXYZ& pt = cloud.points[i];
+    const bool ok = pt.z > 0.f && std::isfinite(pt.x) && std::isfinite(pt.y) && std::isfinite(pt.z);
+    valid += ok;
+    if (carving) depth_[i] = ok ? std::min(pt.z, max_range) : 0.f;
+  }
+  const bool strided = organized && intrinsics && cfg.pixel_stride != 1;
+  if (carving || strided) {
+    if (!carving) {
+      depth_.resize(npts);
+      for (size_t i = 0; i < npts; ++i) {
+        const pcl::PointXYZ& pt = cloud.points[i];
+        depth_[i] = pt.z > 0.f && std::isfinite(pt.z) ? std::min(pt.z, max_range) : 0.f;
+      }
+    }
+    pyramid_.build(depth_, int(cloud.width), int(cloud.height));
+  }
+
   clearTable();
   uint64_t last_packed = kEmptyCode;
   Accum* last = nullptr;
-  int valid = 0, inserted = 0;
-  for (size_t i = 0; i < npts; ++i) {
+  int inserted = 0;
+  // Each sample stands for weight = stride² pixels, so that min_points_per_voxel means pixels.
+  uint32_t weight = 1;
+  auto aggregate = [&](size_t i) {
     const pcl::PointXYZ& pt = cloud.points[i];
     if (!(pt.z > 0.f) || !std::isfinite(pt.x) || !std::isfinite(pt.y) || !std::isfinite(pt.z))
-      continue;
-    ++valid;
+      return;
     const int label = has_labels ? seg.labels[i] : -1;
     Eigen::Vector3f p(pt.x, pt.y, pt.z);
     if (label >= 0) {
@@ -259,13 +286,12 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
         }
       }
     }
-    if (carving) depth_[i] = std::min(p.z(), max_range);
-    if (p.z() > max_range) continue;
+    if (p.z() > max_range) return;
     const Eigen::Vector3f w = R * p + t;
     const int kx = fastFloor(w.x() * inv_res) + kKeyOffset;
     const int ky = fastFloor(w.y() * inv_res) + kKeyOffset;
     const int kz = fastFloor(w.z() * inv_res) + kKeyOffset;
-    if ((unsigned(kx) | unsigned(ky) | unsigned(kz)) > 0xFFFFu) continue;
+    if ((unsigned(kx) | unsigned(ky) | unsigned(kz)) > 0xFFFFu) return;
     ++inserted;
     const uint64_t packed = uint64_t(kx) | (uint64_t(ky) << 16) | (uint64_t(kz) << 32);
     if (packed != last_packed) {
@@ -274,6 +300,7 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
     }
     Accum& a = *last;
     ++a.n;
+    a.pixels += weight;
     const float rx = w.x() - (float(kx - kKeyOffset) + 0.5f) * res_f;
     const float ry = w.y() - (float(ky - kKeyOffset) + 0.5f) * res_f;
     const float rz = w.z() - (float(kz - kKeyOffset) + 0.5f) * res_f;
@@ -304,6 +331,27 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
       a.uyz += ry * rz;
       a.uzz += rz * rz;
     }
+  };
+  if (strided) {
+    // Tiles of 16 × 16 pixels, each sampled every s-th pixel in u and v, s chosen from the tile's
+    // deepest point so that samples on a surface facing the camera are at most a quarter voxel
+    // apart (half a voxel at 60° incidence): every voxel still gets points, at a fraction of them.
+    const int W = int(cloud.width), H = int(cloud.height);
+    const double samples_per_voxel = res * intrinsics->fx / 4.0;  // s at 1 m depth
+    for (int ty = 0; ty < (H + 15) / 16; ++ty)
+      for (int tx = 0; tx < (W + 15) / 16; ++tx) {
+        const float zmax = pyramid_.levels() > 4 ? pyramid_.levelMax(4, tx, ty) : max_range;
+        if (!(zmax > 0.f)) continue;  // no return in the whole tile
+        const int s = cfg.pixel_stride > 1
+                          ? cfg.pixel_stride
+                          : std::clamp(static_cast<int>(samples_per_voxel / zmax), 1, 4);
+        weight = static_cast<uint32_t>(s * s);
+        const int v1 = std::min(H, 16 * ty + 16), u1 = std::min(W, 16 * tx + 16);
+        for (int v = 16 * ty; v < v1; v += s)
+          for (int u = 16 * tx; u < u1; u += s) aggregate(size_t(v) * W + u);
+      }
+  } else {
+    for (size_t i = 0; i < npts; ++i) aggregate(i);
   }
   stats.valid_points = valid;
   stats.inserted_points = inserted;
@@ -317,7 +365,7 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
   for (size_t j = 0; j < accums_.size(); ++j) {
     const Accum& a = accums_[j];
     point_codes_.push_back(mortonCode(unpackKey(a.packed)));
-    if (a.n < static_cast<uint32_t>(std::max(1, cfg.min_points_per_voxel))) continue;
+    if (a.pixels < static_cast<uint32_t>(std::max(1, cfg.min_points_per_voxel))) continue;
     ++updates;
     int best = -1;
     uint32_t best_n = 0;
@@ -514,8 +562,7 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
 void FrameIntegrator::carve(MapState& map, const Eigen::Isometry3d& T_world_camera,
                             const CameraInfo& cam, IntegrationStats& stats) {
   const SurfaceMapConfig& cfg = map.config;
-  const int W = cam.width, H = cam.height;
-  pyramid_.build(depth_, W, H);
+  const int W = cam.width, H = cam.height;  // pyramid_ holds this frame's depths
   const double res = map.tree.getResolution();
   const int finest_levels =
       std::clamp(static_cast<int>(std::lround(std::log2(cfg.carve_min_cell_m / res))), 0, 16);

@@ -21,6 +21,9 @@ class DepthPyramid {
   /// larger rectangle, so the min may be lower and the max higher than the exact ones (both on the
   /// safe side for carving).
   void range(int u0, int v0, int u1, int v1, float& dmin, float& dmax) const;
+  /// Max over texel (x, y) of `level` (texels of 2^level × 2^level pixels).
+  float levelMax(int level, int x, int y) const;
+  int levels() const { return static_cast<int>(levels_.size()); }
   int width() const { return width_; }
   int height() const { return height_; }
 
@@ -42,8 +45,9 @@ class FrameIntegrator {
  private:
   struct Accum {
     uint64_t packed = 0;  ///< k0 | k1 << 16 | k2 << 32
-    uint32_t n = 0;
-    uint32_t nu = 0;  ///< points without a plane
+    uint32_t n = 0;       ///< samples
+    uint32_t pixels = 0;  ///< pixels the samples stand for
+    uint32_t nu = 0;      ///< points without a plane
     int32_t label[3] = {-1, -1, -1};
     uint32_t label_n[3] = {0, 0, 0};
     float sum[3] = {0, 0, 0};   ///< of (p - voxel centre)

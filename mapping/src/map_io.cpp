@@ -105,6 +105,7 @@ void writeConfig(Writer& w, const SurfaceMapConfig& c) {
                    c.carve_margin_m, c.carve_min_cell_m, c.carve_max_cell_m,
                    c.plane_normal_tolerance_deg, c.plane_offset_tolerance_m, c.plane_gap_m})
     w.put<double>(v);
+  w.put<int32_t>(c.pixel_stride);
   w.put<int32_t>(c.min_points_per_voxel);
   w.put<int32_t>(c.min_points_for_local_normal);
   w.put<uint8_t>(c.snap_to_planes ? 1 : 0);
@@ -130,6 +131,7 @@ SurfaceMapConfig readConfig(Reader& r) {
                       &c.plane_offset_tolerance_m,
                       &c.plane_gap_m};
   for (double* f : fields) *f = r.getFinite("configuration");
+  c.pixel_stride = r.get<int32_t>("configuration");
   c.min_points_per_voxel = r.get<int32_t>("configuration");
   c.min_points_for_local_normal = r.get<int32_t>("configuration");
   c.snap_to_planes = r.get<uint8_t>("configuration") != 0;

@@ -51,6 +51,7 @@ void validateConfig(const SurfaceMapConfig& c) {
   if (!(c.clamp_max > c.occupancy_threshold && c.clamp_max < 1.0))
     bad("clamp_max", "must be in (occupancy_threshold, 1)");
   if (!(c.max_range_m > 0.0)) bad("max_range_m", "must be positive");
+  if (c.pixel_stride < 0) bad("pixel_stride", "must be 0 (adaptive) or positive");
   if (c.min_points_per_voxel < 1) bad("min_points_per_voxel", "must be at least 1");
   if (!(c.min_plane_fraction > 0.0 && c.min_plane_fraction <= 1.0))
     bad("min_plane_fraction", "must be in (0, 1]");

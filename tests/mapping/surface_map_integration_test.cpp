@@ -295,6 +295,44 @@ TEST_F(WallToCeiling, WorksOnThePlaneSegmentersOutput) {
   EXPECT_LT(quantile(err, 0.95), 3.0);
 }
 
+TEST_F(WallToCeiling, AdaptivePixelStrideKeepsEveryVoxelOfANearSurface) {
+  // A full-size frame 0.4-0.9 m from the wall: far more pixels than voxels.
+  const CameraInfo cam = test::testCamera(848, 480);
+  const auto T = lookAt({-0.4, 0.0, 1.7}, {0.0, 0.1, 2.2});
+  const auto f = renderFrame(mesh_, T, cam, 0.0036);
+  std::vector<int> faces;
+  const auto seg = truthSegmentation(f, mesh_, &faces);
+  SurfaceMapConfig every_pixel;
+  every_pixel.pixel_stride = 1;
+  SurfaceMap full(every_pixel), adaptive;
+  const auto s_full = full.integrate(f.cloud, T, seg, qualities(faces), cam);
+  const auto s_adaptive = adaptive.integrate(f.cloud, T, seg, qualities(faces), cam);
+  EXPECT_EQ(s_full.valid_points, s_adaptive.valid_points);
+  EXPECT_LT(s_adaptive.inserted_points, s_full.inserted_points / 3);
+  const auto a = full.allSurfaceVoxels();
+  ASSERT_GT(a.size(), 2000u);
+  int kept = 0;
+  for (const SurfaceVoxel& v : a) kept += adaptive.surfaceAt(v.center_world).has_value();
+  EXPECT_GE(kept, 0.99 * a.size());
+  EXPECT_LE(adaptive.statistics().surface_voxels, a.size());
+  // A sample stands for stride² pixels, so a voxel at the edge of the minimum point count may
+  // come out either way; nothing else differs.
+  int extra = 0, same = 0;
+  const auto b = adaptive.allSurfaceVoxels();
+  for (const SurfaceVoxel& v : b) {
+    const auto w = full.surfaceAt(v.center_world);
+    if (!w) {
+      ++extra;
+      continue;
+    }
+    same += w->plane_id == v.plane_id && (w->n_world - v.n_world).norm() < 1e-6;
+  }
+  EXPECT_LE(extra, 0.01 * b.size());
+  EXPECT_EQ(same, int(b.size()) - extra);
+  // Free space is carved from every pixel either way.
+  EXPECT_EQ(full.statistics().free_leaves, adaptive.statistics().free_leaves);
+}
+
 TEST(SurfaceMapIntegration, EmptyAndAllNanFramesAreHandled) {
   SurfaceMap map;
   const Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

@@ -63,6 +63,11 @@ struct SurfaceMapConfig {
   /// Points deeper than this (camera z) are not inserted (depth noise grows with z²: at 3 m a
   /// D435 scatters ±3 cm, more than a voxel); their rays still carve free space up to it.
   double max_range_m = 3.0;
+  /// Pixels aggregated per frame (organized frames with intrinsics): 0 samples each 16 × 16 tile
+  /// every s-th pixel, s = 1..4 from the tile's depth, so that samples lie at most a quarter voxel
+  /// apart on a surface facing the camera (near surfaces have far more pixels than voxels); n ≥ 1
+  /// takes every n-th pixel in u and v. Free-space carving always uses every pixel.
+  int pixel_stride = 0;
   /// A voxel with fewer points in a frame is not inserted (flying pixels at depth edges).
   int min_points_per_voxel = 2;
   /// Snap plane-labelled points onto their plane along the pixel ray before voxelising.
