@@ -233,5 +233,30 @@ TEST_F(RealCaptures, FindsWallsAndFloorOfTheRoomAtRightAngles) {
   EXPECT_GE(walls, 2);
 }
 
+TEST_F(RealCaptures, FindsTheSameDominantPlanesInConsecutiveFramesOfTheRoom) {
+  // capture0002..0005: one room from a slowly moving camera. The three largest planes of each frame
+  // reappear in the next one, turned and shifted by no more than the camera moved between captures.
+  PlaneSegmenter segmenter;
+  std::vector<std::vector<PlaneSegment>> dominant;
+  for (const char* f :
+       {"capture0002.pcd", "capture0003.pcd", "capture0004.pcd", "capture0005.pcd"}) {
+    std::vector<PlaneSegment> planes = segmenter.segment(load(f)).planes;
+    std::sort(planes.begin(), planes.end(),
+              [](const auto& a, const auto& b) { return a.inliers > b.inliers; });
+    ASSERT_GE(planes.size(), 3u) << f;
+    planes.resize(3);
+    dominant.push_back(planes);
+  }
+  for (size_t k = 0; k + 1 < dominant.size(); ++k) {
+    for (const auto& p : dominant[k]) {
+      bool found = false;
+      for (const auto& q : dominant[k + 1]) {
+        found |= angleDeg(p.normal, q.normal) < 6.0 && std::abs(p.d - q.d) < 0.15;
+      }
+      EXPECT_TRUE(found) << "frame " << k << " plane n=" << p.normal.transpose() << " d=" << p.d;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace ferroclimb
