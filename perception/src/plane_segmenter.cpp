@@ -650,6 +650,44 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
   }
 
   out.timing_ms["absorb"] = msSince(t_absorb);
+  // 6. One surface seen in pieces (a plate on both sides of a stiffener that hides part of it) is
+  // one plane: pieces that need not touch merge when they are parallel and one plane fits their
+  // pixels as well as each its own.
+  std::vector<int> merged_into(P, -1);
+  {
+    std::vector<int> live;
+    std::vector<PlaneFit> fits(P);
+    for (size_t p = 0; p < P; ++p) {
+      if (pm[p].n < cfg.min_plane_pixels) continue;
+      live.push_back(static_cast<int>(p));
+      fits[p] = fitPlane(pm[p]);
+    }
+    std::sort(live.begin(), live.end(), [&](int a, int b) { return pm[a].n > pm[b].n; });
+    const double cos_max = std::cos(cfg.merge_normal_deg * kDeg);
+    for (size_t i = 0; i < live.size(); ++i) {
+      const int a = live[i];
+      if (merged_into[a] >= 0) continue;
+      for (size_t j = i + 1; j < live.size(); ++j) {
+        const int b = live[j];
+        if (merged_into[b] >= 0) continue;
+        const PlaneFit& fa = fits[a];
+        const PlaneFit& fb = fits[b];
+        if (fa.normal.dot(fb.normal) < cos_max) continue;
+        // A cheap offset test first: b's centroid on a's plane within a few of their RMS.
+        if (std::abs(fa.normal.dot(fb.centroid) + fa.d) > 4.0 * std::max(fa.rms, fb.rms)) continue;
+        Moments m = pm[a];
+        m.add(pm[b]);
+        const PlaneFit fm = fitPlane(m);
+        if (fm.rms > cfg.pixel_merge_rms_ratio * std::max(fa.rms, fb.rms)) continue;
+        pm[a] = m;
+        fits[a] = fm;
+        parea[a] += parea[b];
+        pm[b] = Moments{};
+        merged_into[b] = a;
+      }
+    }
+  }
+
   // Refit from the inlier pixels; drop small planes and renumber.
   std::vector<int> final_id(P, -1);
   for (size_t p = 0; p < P; ++p) {
@@ -668,7 +706,13 @@ PlaneSegmentation PlaneSegmenter::segment(const pcl::PointCloud<pcl::PointXYZ>& 
     out.planes.push_back(seg);
   }
   bool renumbered = false;
-  for (size_t p = 0; p < P; ++p) renumbered |= final_id[p] != static_cast<int>(p) && pm[p].n > 0;
+  for (size_t p = 0; p < P; ++p) {
+    if (merged_into[p] >= 0) {
+      final_id[p] = final_id[merged_into[p]];
+      renumbered = true;
+    }
+    renumbered |= final_id[p] != static_cast<int>(p) && pm[p].n > 0;
+  }
   if (renumbered) {
     for (auto& l : out.labels) {
       if (l >= 0) l = final_id[l];

@@ -125,6 +125,25 @@ TEST(PlaneSegmenter, KeepsParallelSurfacesFifteenCentimetresApartSeparate) {
   EXPECT_TRUE(seg.corners.empty()) << "parallel surfaces make no corner";
 }
 
+TEST(PlaneSegmenter, FindsAnOccludedPlateOnceOnBothSidesOfWhatHidesIt) {
+  // A plate 1.5 m ahead with a bar 0.3 m in front of it across the middle: the plate is seen in two
+  // pieces that do not touch in the image, and is one surface.
+  const std::vector<Rect> rects = {
+      {Eigen::Vector3d(0, 0, 1.5), Eigen::Vector3d(1.5, 0, 0), Eigen::Vector3d(0, 1.0, 0)},
+      {Eigen::Vector3d(0, 0, 1.2), Eigen::Vector3d(1.5, 0, 0), Eigen::Vector3d(0, 0.08, 0)},
+  };
+  PlaneSegmenter segmenter;
+  const PlaneSegmentation seg = segmenter.segment(render(rects, SyntheticCamera{}));
+  int plate = 0;
+  for (const auto& p : seg.planes)
+    plate += std::abs(p.d - 1.5) < 0.01 && angleDeg(p.normal, -Eigen::Vector3d::UnitZ()) < 1;
+  EXPECT_EQ(plate, 1);
+  // Still two parallel surfaces 0.3 m apart, not one.
+  int bar = 0;
+  for (const auto& p : seg.planes) bar += std::abs(p.d - 1.2) < 0.01;
+  EXPECT_EQ(bar, 1);
+}
+
 TEST(PlaneSegmenter, FindsAWallFiveMetresAway) {
   // Floor in the foreground, a back wall at 5 m with D435-like noise (σ ≈ 9 cm there): CAPE loses
   // it.
