@@ -233,29 +233,17 @@ void runPipeline(const RunArgs& args) {
                            {"per_frame", frames}};
   for (const auto& [name, series] : stage) report["timing_ms"][name] = series.summary();
   if (!scores.empty()) {
-    int truth = 0, correct = 0, over = 0, under = 0, missed = 0, noise = 0;
-    double max_normal = 0, max_offset = 0;
-    for (const auto& s : scores) {
-      truth += s.truth_regions;
-      correct += s.correct;
-      over += s.over_segmented;
-      under += s.under_segmented;
-      missed += s.missed;
-      noise += s.noise;
-      for (const auto& e : s.errors) {
-        max_normal = std::max(max_normal, e.normal_error_deg);
-        if (e.mean_depth_m <= 2.0) max_offset = std::max(max_offset, e.offset_error_m);
-      }
-    }
-    report["accuracy"] = {{"truth_planes", truth},
-                          {"correct", correct},
-                          {"correct_rate", truth ? double(correct) / truth : 1.0},
-                          {"over_segmented", over},
-                          {"under_segmented", under},
-                          {"missed", missed},
-                          {"noise", noise},
-                          {"max_normal_error_deg", max_normal},
-                          {"max_offset_error_within_2m_m", max_offset}};
+    const ScoreTotals t = addUp(scores);
+    report["accuracy"] = {{"truth_planes", t.sum.truth_regions},
+                          {"correct", t.sum.correct},
+                          {"correct_rate", t.sum.correctRate()},
+                          {"over_segmented", t.sum.over_segmented},
+                          {"under_segmented", t.sum.under_segmented},
+                          {"missed", t.sum.missed},
+                          {"noise", t.sum.noise},
+                          {"mean_normal_error_deg", t.mean_normal_error_deg},
+                          {"max_normal_error_deg", t.max_normal_error_deg},
+                          {"max_offset_error_within_2m_m", t.max_offset_error_m}};
   }
   if (integrated > 0) {
     map.save(folder.file("map.ot"));

@@ -160,31 +160,16 @@ std::vector<BenchFrame> simulatedFrames(const std::string& data_dir,
 }
 
 void printScores(const std::string& label, const std::vector<SegmentationScore>& scores) {
-  int truth = 0, correct = 0, over = 0, under = 0, missed = 0, noise = 0;
-  double max_normal = 0, max_offset_2m = 0, sum_normal = 0;
-  int n_err = 0;
-  for (const auto& s : scores) {
-    truth += s.truth_regions;
-    correct += s.correct;
-    over += s.over_segmented;
-    under += s.under_segmented;
-    missed += s.missed;
-    noise += s.noise;
-    for (const auto& e : s.errors) {
-      max_normal = std::max(max_normal, e.normal_error_deg);
-      sum_normal += e.normal_error_deg;
-      ++n_err;
-      if (e.mean_depth_m <= 2.0) max_offset_2m = std::max(max_offset_2m, e.offset_error_m);
-    }
-  }
+  const ScoreTotals t = addUp(scores);
+  const SegmentationScore& s = t.sum;
   std::cout << "  " << std::left << std::setw(8) << label << std::right
-            << " truth planes (>=2% of image) " << truth << ", correct " << correct << " ("
-            << std::fixed << std::setprecision(1) << (truth ? 100.0 * correct / truth : 100.0)
-            << " %), over " << over << ", under " << under << ", missed " << missed << ", noise "
-            << noise << "; normal error mean " << std::setprecision(2)
-            << (n_err ? sum_normal / n_err : 0.0) << " deg max " << max_normal
+            << " truth planes (>=2% of image) " << s.truth_regions << ", correct " << s.correct
+            << " (" << std::fixed << std::setprecision(1) << 100.0 * s.correctRate() << " %), over "
+            << s.over_segmented << ", under " << s.under_segmented << ", missed " << s.missed
+            << ", noise " << s.noise << "; normal error mean " << std::setprecision(2)
+            << t.mean_normal_error_deg << " deg max " << t.max_normal_error_deg
             << " deg; offset error max (within 2 m) " << std::setprecision(1)
-            << 1000.0 * max_offset_2m << " mm\n";
+            << 1000.0 * t.max_offset_error_m << " mm\n";
 }
 
 }  // namespace

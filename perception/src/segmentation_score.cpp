@@ -6,6 +6,28 @@
 
 namespace ferroclimb {
 
+ScoreTotals addUp(const std::vector<SegmentationScore>& scores, double near_m) {
+  ScoreTotals t;
+  int errors = 0;
+  for (const auto& s : scores) {
+    t.sum.truth_regions += s.truth_regions;
+    t.sum.correct += s.correct;
+    t.sum.over_segmented += s.over_segmented;
+    t.sum.under_segmented += s.under_segmented;
+    t.sum.missed += s.missed;
+    t.sum.noise += s.noise;
+    for (const auto& e : s.errors) {
+      t.mean_normal_error_deg += e.normal_error_deg;
+      ++errors;
+      t.max_normal_error_deg = std::max(t.max_normal_error_deg, e.normal_error_deg);
+      if (e.mean_depth_m <= near_m)
+        t.max_offset_error_m = std::max(t.max_offset_error_m, e.offset_error_m);
+    }
+  }
+  if (errors > 0) t.mean_normal_error_deg /= errors;
+  return t;
+}
+
 std::vector<TruthPlane> truthInCameraFrame(const std::vector<TruthPlane>& planes_world,
                                            const Eigen::Isometry3d& T_wc,
                                            std::vector<int>& labels) {

@@ -1,4 +1,5 @@
-// Loads the installed robot configuration and solves one leg's IK: proves headers, libraries and data install.
+// Loads the installed robot configuration and solves one leg's IK: proves headers, libraries and
+// data install.
 #include <ferroclimb/core/robot_model.h>
 #include <ferroclimb/datasets/scene.h>
 

@@ -38,6 +38,15 @@ struct SegmentationScore {
   double correctRate() const { return truth_regions > 0 ? double(correct) / truth_regions : 1.0; }
 };
 
+/// Scores of many frames added up: counts summed, plane errors as mean and maximum.
+struct ScoreTotals {
+  SegmentationScore sum;  ///< counts summed; errors left empty
+  double mean_normal_error_deg = 0.0;
+  double max_normal_error_deg = 0.0;
+  double max_offset_error_m = 0.0;  ///< over planes whose mean depth is within `near_m`
+};
+ScoreTotals addUp(const std::vector<SegmentationScore>& scores, double near_m = 2.0);
+
 /// Ground truth of one frame from world-frame truth planes: the planes moved into the camera frame
 /// (T_world_camera), and planes that coincide in the world (faces of different solids flush with
 /// each other, one surface to a depth camera) merged under the first one's id, `labels` rewritten
