@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <random>
 #include <sstream>
 
 #include "ferroclimb/bench/benchmarks.h"
@@ -254,10 +255,87 @@ int run(const Options& opt) {
   std::printf("  SurfaceMap normals oriented: median %.2f°, p95 %.2f°, %.2f %% into the steel\n",
               ours_oriented.normal_error_median_deg, ours_oriented.normal_error_p95_deg,
               100.0 * ours_oriented.wrong_side_fraction);
+  {
+    // Where the imprecise voxels come from: points on a plane are snapped onto it, the others
+    // keep the sensor's noise.
+    size_t off_labelled = 0, off_unlabelled = 0, labelled = 0;
+    for (const SurfaceVoxel& v : ours_voxels) {
+      labelled += v.plane_id >= 0;
+      if (mesh.distance(v.center_world) > opt.resolution)
+        (v.plane_id >= 0 ? off_labelled : off_unlabelled)++;
+    }
+    std::printf(
+        "  SurfaceMap: %.1f %% of voxels on a map plane; more than a voxel off the surface: "
+        "%zu on a plane, %zu without\n",
+        100.0 * labelled / std::max<size_t>(1, ours_voxels.size()), off_labelled, off_unlabelled);
+  }
   const MapStatistics stats = map.statistics();
   std::printf("  SurfaceMap: %zu nodes, %.1f MB, %zu planes; plain OcTree: %zu nodes, %.1f MB\n",
               stats.nodes, stats.memory_bytes / 1e6, stats.live_planes, plain.size(),
               plain.memoryUsage() / 1e6);
+
+  // The planner's queries, on this map and on the scene's true-surface map.
+  const auto t_scene = Clock::now();
+  const SurfaceMap truth_map = SurfaceMap::fromScene(mesh, robot.adhesion(), opt.resolution);
+  const double scene_s = secondsSince(t_scene);
+  std::printf(
+      "\nQueries (µs per call; foothold box 0.15 m, nearest within 0.05 m, 0.3 m leg "
+      "segment, 0.4 x 0.3 x 0.12 m body box)\n");
+  std::printf("  %-34s %9s %9s %9s %9s %9s\n", "map", "region", "nearest", "segment", "box",
+              "voxels");
+  for (const auto& [name, m] :
+       {std::pair<const char*, const SurfaceMap*>{"SurfaceMap from the frames", &map},
+        std::pair<const char*, const SurfaceMap*>{"SurfaceMap::fromScene", &truth_map}}) {
+    const std::vector<SurfaceVoxel> all = m->allSurfaceVoxels();
+    if (all.empty()) continue;
+    std::mt19937 rng(5);
+    std::uniform_int_distribution<size_t> pick(0, all.size() - 1);
+    std::uniform_real_distribution<double> off(-1.0, 1.0);
+    auto randomVector = [&] { return Eigen::Vector3d(off(rng), off(rng), off(rng)); };
+    // A point `lift` out from a random surface voxel along its normal, jittered by `jitter`.
+    auto nearSurface = [&](double lift, double jitter) {
+      const SurfaceVoxel& v = all[pick(rng)];
+      const Eigen::Vector3d n = v.hasNormal() ? v.n_world : Eigen::Vector3d::Zero();
+      return Eigen::Vector3d(v.center_world + lift * n + jitter * randomVector());
+    };
+    constexpr int kCalls = 4000;
+    std::vector<SurfaceVoxel> buffer;
+    size_t found = 0, returned = 0;
+    auto t0 = Clock::now();
+    for (int i = 0; i < kCalls; ++i) {
+      const Eigen::Vector3d c = nearSurface(0.0, 0.05);
+      m->surfaceVoxels(Eigen::AlignedBox3d(c - Eigen::Vector3d::Constant(0.075),
+                                           c + Eigen::Vector3d::Constant(0.075)),
+                       buffer);
+      returned += buffer.size();
+    }
+    const double region_us = 1e6 * secondsSince(t0) / kCalls;
+    t0 = Clock::now();
+    for (int i = 0; i < kCalls; ++i)
+      found += m->nearestSurface(nearSurface(0.03, 0.02), 0.05).has_value();
+    const double nearest_us = 1e6 * secondsSince(t0) / kCalls;
+    t0 = Clock::now();
+    for (int i = 0; i < kCalls; ++i) {
+      const Eigen::Vector3d a = nearSurface(0.1, 0.02);
+      found += m->segmentFree(a, a + 0.3 * randomVector().normalized());
+    }
+    const double segment_us = 1e6 * secondsSince(t0) / kCalls;
+    t0 = Clock::now();
+    for (int i = 0; i < kCalls; ++i) {
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.linear() =
+          Eigen::Quaterniond(
+              Eigen::Vector4d(randomVector().x(), off(rng), off(rng), off(rng)).normalized())
+              .toRotationMatrix();
+      T.translation() = nearSurface(0.12, 0.02);
+      found += m->boxFree(T, Eigen::Vector3d(0.4, 0.3, 0.12));
+    }
+    const double box_us = 1e6 * secondsSince(t0) / kCalls;
+    std::printf("  %-34s %9.1f %9.1f %9.1f %9.1f %9.0f\n", name, region_us, nearest_us, segment_us,
+                box_us, double(returned) / kCalls);
+    (void)found;
+  }
+  std::printf("  (fromScene built the true-surface map in %.2f s)\n", scene_s);
   return 0;
 }
 

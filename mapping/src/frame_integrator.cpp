@@ -236,6 +236,8 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
   const float inv_res = static_cast<float>(1.0 / res);
   const float res_f = static_cast<float>(res);
   const float max_range = static_cast<float>(cfg.max_range_m);
+  const float max_range_unlabelled =
+      static_cast<float>(std::min(cfg.max_range_m, cfg.max_range_unlabelled_m));
   const Eigen::Matrix3f R = R_world_camera.cast<float>();
   const Eigen::Vector3f t = t_world_camera.cast<float>();
   const bool has_labels = !seg.labels.empty();
@@ -286,7 +288,7 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
         }
       }
     }
-    if (p.z() > max_range) return;
+    if (p.z() > (label >= 0 ? max_range : max_range_unlabelled)) return;
     const Eigen::Vector3f w = R * p + t;
     const int kx = fastFloor(w.x() * inv_res) + kKeyOffset;
     const int ky = fastFloor(w.y() * inv_res) + kKeyOffset;
@@ -590,6 +592,7 @@ void FrameIntegrator::carve(MapState& map, const Eigen::Isometry3d& T_world_came
   struct LevelGeometry {
     Eigen::Vector3d axis[3];  ///< world axes in the camera frame, times the half size
     double zspan = 0.0;
+    double size = 0.0;  ///< edge, m
   };
   LevelGeometry geo[17];
   for (unsigned d = 0; d <= 16; ++d) {
@@ -597,6 +600,7 @@ void FrameIntegrator::carve(MapState& map, const Eigen::Isometry3d& T_world_came
     for (int i = 0; i < 3; ++i) geo[d].axis[i] = R_cw.col(i) * half;
     geo[d].zspan =
         std::abs(geo[d].axis[0].z()) + std::abs(geo[d].axis[1].z()) + std::abs(geo[d].axis[2].z());
+    geo[d].size = 2.0 * half;
   }
   const double fx = cam.fx, fy = cam.fy, cx = cam.cx, cy = cam.cy;
   const float margin = static_cast<float>(cfg.carve_margin_m);
@@ -648,6 +652,8 @@ void FrameIntegrator::carve(MapState& map, const Eigen::Isometry3d& T_world_came
     decltype(containsPoints)& contains_fn;
     const LevelGeometry* geo;
     unsigned finest_depth;
+    /// Cells at depth z stop splitting at finest_size_at_1m · z (never finer than finest_depth).
+    double finest_size_per_m;
     float miss_log;
     std::vector<BatchUpdate>& out;
     void operator()(const octomap::OcTreeKey& key_min, unsigned depth,
@@ -660,6 +666,7 @@ void FrameIntegrator::carve(MapState& map, const Eigen::Isometry3d& T_world_came
         return;
       }
       if (depth >= finest_depth) return;
+      if (geo[depth].size <= finest_size_per_m * c_camera.z()) return;
       const unsigned half_keys = 1u << (16 - depth - 1);
       const LevelGeometry& g = geo[depth + 1];
       for (unsigned i = 0; i < 8; ++i) {
@@ -687,7 +694,9 @@ void FrameIntegrator::carve(MapState& map, const Eigen::Isometry3d& T_world_came
       }
     }
   };
-  Recurse recurse{classify, containsPoints, geo, finest_depth, miss_log, free_};
+  const double finest_per_m =
+      cfg.carve_fine_depth_m > 0.0 ? cfg.carve_min_cell_m / cfg.carve_fine_depth_m : 0.0;
+  Recurse recurse{classify, containsPoints, geo, finest_depth, finest_per_m, miss_log, free_};
 
   const unsigned cell_keys = 1u << (16 - top_depth);
   const double inv_res = 1.0 / res;

@@ -51,6 +51,7 @@ void validateConfig(const SurfaceMapConfig& c) {
   if (!(c.clamp_max > c.occupancy_threshold && c.clamp_max < 1.0))
     bad("clamp_max", "must be in (occupancy_threshold, 1)");
   if (!(c.max_range_m > 0.0)) bad("max_range_m", "must be positive");
+  if (!(c.max_range_unlabelled_m > 0.0)) bad("max_range_unlabelled_m", "must be positive");
   if (c.pixel_stride < 0) bad("pixel_stride", "must be 0 (adaptive) or positive");
   if (c.min_points_per_voxel < 1) bad("min_points_per_voxel", "must be at least 1");
   if (!(c.min_plane_fraction > 0.0 && c.min_plane_fraction <= 1.0))
@@ -59,6 +60,7 @@ void validateConfig(const SurfaceMapConfig& c) {
     bad("unlabelled_quality", "must be in 0..1");
   if (!(c.carve_margin_m >= 0.0)) bad("carve_margin_m", "must not be negative");
   if (!(c.carve_min_cell_m > 0.0)) bad("carve_min_cell_m", "must be positive");
+  if (!(c.carve_fine_depth_m >= 0.0)) bad("carve_fine_depth_m", "must not be negative");
   if (!(c.carve_max_cell_m >= c.carve_min_cell_m))
     bad("carve_max_cell_m", "must be at least carve_min_cell_m");
   if (!(c.plane_normal_tolerance_deg > 0.0 && c.plane_normal_tolerance_deg < 90.0))

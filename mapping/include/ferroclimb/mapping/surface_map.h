@@ -63,6 +63,9 @@ struct SurfaceMapConfig {
   /// Points deeper than this (camera z) are not inserted (depth noise grows with z²: at 3 m a
   /// D435 scatters ±3 cm, more than a voxel); their rays still carve free space up to it.
   double max_range_m = 3.0;
+  /// The same for points on no plane: they keep the sensor's noise (σ ≈ 1.5 cm at 2 m for a
+  /// D435), where points on a plane are snapped onto it.
+  double max_range_unlabelled_m = 2.0;
   /// Pixels aggregated per frame (organized frames with intrinsics): 0 samples each 16 × 16 tile
   /// every s-th pixel, s = 1..4 from the tile's depth, so that samples lie at most a quarter voxel
   /// apart on a surface facing the camera (near surfaces have far more pixels than voxels); n ≥ 1
@@ -82,6 +85,9 @@ struct SurfaceMapConfig {
   bool carve_free_space = true;
   double carve_margin_m = 0.01;    ///< a cell is free only this far in front of the surface
   double carve_min_cell_m = 0.04;  ///< finest free cell (rounded to a power-of-two voxel count)
+  /// Beyond this depth the finest free cell grows in proportion to depth (at 3 m: 3 × 4 cm), as
+  /// the sensor's depth noise does faster; 0 keeps carve_min_cell_m at every depth.
+  double carve_fine_depth_m = 1.0;
   double carve_max_cell_m = 0.64;  ///< coarsest cell tested first
   // Plane association (world frame).
   double plane_normal_tolerance_deg = 5.0;
