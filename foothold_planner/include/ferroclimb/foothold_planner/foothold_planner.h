@@ -1,0 +1,145 @@
+#pragma once
+// FootholdPlanner: plans a crawl (one foot moves at a time) from a start stance to a goal over a
+// SurfaceMap (built from a scene's true surfaces or fused from perception: the same queries).
+//
+// Design (docs/PLANNER.md has the long form).
+// 1. Body path with OMPL. The state is the body position and its heading about the local surface
+//    normal, (x, y, z, r·ψ) in a RealVectorStateSpace(4) (r = heading_radius_m, so every planner,
+//    informed ones included, measures one metric). The body orientation is not sampled: its z axis
+//    is the body normal field n(p), a blend of the normals of the surfaces near p weighted by
+//    (R - d)² (d = distance to each surface patch, R = normal_blend_radius_m). On a plane n(p) is
+//    the plane's normal; near a concave corner it turns smoothly from one surface's normal to the
+//    other's, which is what makes corner transitions come out of the same planner. ψ turns the body
+//    about n from a reference heading (see bodyPose()). A state is valid when the body box (grown
+//    by body_clearance_m) is free in the map and every leg's workspace meets adhesive surface: some
+//    surface point near the leg's nominal foot is reachable by IK within joint limits with the
+//    ankle tilt within its limit. Validity is a function of the state alone, so motion checks are
+//    symmetric (RRTConnect checks its goal tree's edges backwards). The planner (RRTConnect, RRT*,
+//    PRM*, BIT*) is a configuration choice; success means haveExactSolutionPath().
+// 2. Footholds along the path. The path is simplified, interpolated every path_step_m and turned
+//    into body poses. A greedy crawl then walks it: for each leg in crawl order (LH, LF, RH, RF,
+//    starting after the leg that moved last) it shifts the body as far along the path as the four
+//    feet allow (reach, limits, tilt, leg and body collision, four-foot force feasibility over the
+//    straight shift) with the three feet other than that leg still holding the robot, then picks
+//    the surface voxel nearest to where that leg's nominal foot will be half a stride ahead that is
+//    reachable, within the tilt limit, adhesive, whose swing is collision-free and reachable, and
+//    with which the new stance holds. The first leg that makes progress steps. Rejected candidates
+//    are kept with the reason (for pictures). When the crawl cannot go on, a new body path is
+//    planned (another sample), up to max_body_paths times or the time budget.
+// 3. Checks. Every stance and shift: IK within limits for all four legs, ankle tilt, leg segments
+//    and body box free in the map, static force feasibility (static_stability.h). Every swing:
+//    swing path free and reachable from the swing pose. An independent checker (plan_checker.h)
+//    re-verifies a plan against the scene's triangle mesh.
+
+#include <Eigen/Geometry>
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ferroclimb/core/foothold_plan.h"
+#include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/datasets/scene.h"
+#include "ferroclimb/foothold_planner/static_stability.h"
+#include "ferroclimb/mapping/surface_map.h"
+
+namespace ferroclimb {
+
+struct FootholdPlannerConfig {
+  /// rrtconnect | rrtstar | prmstar | bitstar
+  std::string planner = "rrtconnect";
+  double time_budget_s = 10.0;    ///< whole plan: body paths and footholds
+  double body_path_time_s = 3.0;  ///< per body path attempt (optimising planners use it all)
+  int max_body_paths = 4;
+  unsigned int seed = 1;           ///< OMPL's random seed (plans are reproducible)
+  double heading_radius_m = 0.15;  ///< metres per radian of heading in the state metric
+  double normal_blend_radius_m = 0.45;
+  double body_clearance_m = 0.01;
+  double ompl_range_m = 0.25;
+  double validity_resolution_m = 0.02;
+  double leg_search_radius_m = 0.16;  ///< around the nominal foot, for the body path's validity
+  int leg_search_samples = 24;
+  // Footholds.
+  double path_step_m = 0.02;
+  double stride_m = 0.32;  ///< longest foot life looked for (how far ahead the crawl looks)
+  /// Feet land nearest to their nominal place this far further along the path.
+  double landing_lookahead_m = 0.12;
+  /// The body moves at most this far along the path before a step (a quarter stride: crawl).
+  double max_shift_per_step_m = 0.09;
+  double candidate_radius_m = 0.25;
+  double min_step_m = 0.03;
+  double swing_clearance_m = 0.05;
+  double min_quality = 0.05;  ///< candidate footholds of lower adhesion quality are rejected
+  /// Largest joint change between two checks of a standing leg (more: an IK branch switch).
+  double max_joint_jump_rad = 0.3;
+  int max_steps = 400;
+  /// Goal: body within the goal's tolerance and its z axis within this angle of the goal normal.
+  double goal_normal_tolerance_deg = 20.0;
+  StaticStabilityConfig stability;
+};
+
+/// What a planner failed on, for pictures and messages.
+enum class RejectReason { kUnreachable, kTilt, kCollision, kForce, kNonSteel };
+std::string toString(RejectReason reason);
+
+struct RejectedFoothold {
+  Leg leg = Leg::kLF;
+  int step = 0;  ///< the step being planned
+  Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
+  RejectReason reason = RejectReason::kUnreachable;
+};
+
+enum class PlanStatus { kFound, kNoPath, kTimeout, kInvalidStart, kInvalidGoal };
+std::string toString(PlanStatus status);
+
+struct PlanRequest {
+  PlanStance start;  ///< feet; q is filled by the planner
+  Eigen::Vector3d goal_position_world = Eigen::Vector3d::Zero();
+  Eigen::Vector3d goal_normal_world = Eigen::Vector3d::UnitZ();
+  double goal_tolerance_m = 0.1;
+  Eigen::Vector3d gravity_world = Eigen::Vector3d(0, 0, -9.81);
+};
+
+struct PlanResult {
+  PlanStatus status = PlanStatus::kNoPath;
+  std::string message;  ///< why, when not found
+  FootholdPlan plan;    ///< when not found: the partial sequence of the last attempt
+  double planning_time_s = 0.0;
+  double body_path_time_s = 0.0;
+  int body_paths = 0;  ///< body paths planned
+  std::vector<RejectedFoothold> rejected;
+  /// The last body path tried (also when the crawl along it failed).
+  std::vector<Eigen::Isometry3d> body_path_world;
+};
+
+class FootholdPlanner {
+ public:
+  FootholdPlanner(const RobotModel& robot, const SurfaceMap& map,
+                  const FootholdPlannerConfig& config = {});
+  ~FootholdPlanner();
+  FootholdPlanner(const FootholdPlanner&) = delete;
+  FootholdPlanner& operator=(const FootholdPlanner&) = delete;
+
+  PlanResult plan(const PlanRequest& request) const;
+
+  /// Body pose of a path state: position p, z = body normal field n(p), heading ψ about it from
+  /// the reference x0 = t_y × n, where t_y is the world y axis (x if n is within 25° of ±y)
+  /// projected onto the tangent plane. nullopt where no surface lies within the blend radius.
+  std::optional<Eigen::Isometry3d> bodyPose(const Eigen::Vector3d& p_world, double psi) const;
+  /// Heading ψ of a body orientation (inverse of bodyPose() for its z axis).
+  static double heading(const Eigen::Matrix3d& R_world_base);
+
+  const FootholdPlannerConfig& config() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The request for a scene's stance `start_name` (empty: the first) and goal `goal_name` (empty:
+/// the first); the feet's normals, surface ids and qualities come from the map. Throws InputError
+/// naming the scene file for an unknown name.
+PlanRequest makePlanRequest(const Scene& scene, const SurfaceMap& map, const RobotModel& robot,
+                            const std::string& start_name = {}, const std::string& goal_name = {});
+
+}  // namespace ferroclimb

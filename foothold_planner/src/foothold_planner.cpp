@@ -1,0 +1,460 @@
+#include "ferroclimb/foothold_planner/foothold_planner.h"
+
+#include <ompl/base/goals/GoalStates.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/geometric/SimpleSetup.h>
+#include <ompl/geometric/planners/informedtrees/BITstar.h>
+#include <ompl/geometric/planners/prm/PRMstar.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+
+#include "ferroclimb/core/errors.h"
+#include "planner_checks.h"
+#include "surface_patches_index.h"
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace ferroclimb {
+
+using planner_detail::IndexedPatch;
+using planner_detail::PatchPoint;
+using planner_detail::SurfacePatchIndex;
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+using Clock = std::chrono::steady_clock;
+double secondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// The reference heading frame of the body normal field (see bodyPose()).
+void referenceFrame(const Eigen::Vector3d& n, Eigen::Vector3d& x0, Eigen::Vector3d& t_y) {
+  const Eigen::Vector3d ref = std::abs(n.y()) < std::cos(25.0 * kPi / 180.0)
+                                  ? Eigen::Vector3d::UnitY()
+                                  : Eigen::Vector3d::UnitX();
+  t_y = (ref - ref.dot(n) * n).normalized();
+  x0 = t_y.cross(n);
+}
+}  // namespace
+
+std::string toString(RejectReason reason) {
+  switch (reason) {
+    case RejectReason::kUnreachable:
+      return "unreachable";
+    case RejectReason::kTilt:
+      return "tilt";
+    case RejectReason::kCollision:
+      return "collision";
+    case RejectReason::kForce:
+      return "force";
+    case RejectReason::kNonSteel:
+      return "non_steel";
+  }
+  return "unknown";
+}
+
+std::string toString(PlanStatus status) {
+  switch (status) {
+    case PlanStatus::kFound:
+      return "found";
+    case PlanStatus::kNoPath:
+      return "no_path";
+    case PlanStatus::kTimeout:
+      return "timeout";
+    case PlanStatus::kInvalidStart:
+      return "invalid_start";
+    case PlanStatus::kInvalidGoal:
+      return "invalid_goal";
+  }
+  return "unknown";
+}
+
+struct FootholdPlanner::Impl {
+  const RobotModel& robot;
+  const SurfaceMap& map;
+  FootholdPlannerConfig config;
+  StaticStabilityChecker stability;
+  SurfacePatchIndex patches;
+  planner_detail::MapWorld world;
+  std::array<Eigen::Vector3d, kNumLegs> nominal_feet_base;
+
+  Impl(const RobotModel& r, const SurfaceMap& m, const FootholdPlannerConfig& c)
+      : robot(r),
+        map(m),
+        config(c),
+        stability(r, c.stability),
+        patches(m.extractPatches()),
+        world(r, m, config),
+        nominal_feet_base(r.nominalFeet_base()) {}
+
+  std::optional<Eigen::Vector3d> normalField(const Eigen::Vector3d& p) const {
+    thread_local std::vector<PatchPoint> near;
+    const double R = config.normal_blend_radius_m;
+    patches.closestPoints(p, R, near);
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    for (const PatchPoint& pp : near) {
+      const double w = (R - pp.distance_m) * (R - pp.distance_m);
+      n += w * pp.patch->n_world;
+    }
+    if (n.norm() < 1e-9) return std::nullopt;
+    return n.normalized();
+  }
+
+  std::optional<Eigen::Isometry3d> bodyPose(const Eigen::Vector3d& p, double psi) const {
+    const auto n = normalField(p);
+    if (!n) return std::nullopt;
+    Eigen::Vector3d x0, t_y;
+    referenceFrame(*n, x0, t_y);
+    const Eigen::Vector3d x = std::cos(psi) * x0 + std::sin(psi) * t_y;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear().col(0) = x;
+    T.linear().col(1) = n->cross(x);
+    T.linear().col(2) = *n;
+    T.translation() = p;
+    return T;
+  }
+
+  // Does some surface point near the leg's nominal foot admit a foothold (IK, limits, tilt)?
+  bool legCanStand(const Eigen::Isometry3d& T, Leg leg) const {
+    thread_local std::vector<PatchPoint> near;
+    const Eigen::Vector3d f = T * nominal_feet_base[index(leg)];
+    const double R = config.leg_search_radius_m;
+    patches.closestPoints(f, R + 0.12, near);
+    std::sort(near.begin(), near.end(),
+              [](const PatchPoint& a, const PatchPoint& b) { return a.distance_m < b.distance_m; });
+    int tried = 0;
+    for (const PatchPoint& pp : near) {
+      if (pp.patch->quality < config.min_quality) continue;
+      const IndexedPatch& patch = *pp.patch;
+      // The closest point, then a ring around the nominal foot's projection.
+      const Eigen::Vector3d proj = f - (patch.n_world.dot(f) + patch.d) * patch.n_world;
+      std::array<Eigen::Vector3d, 9> samples;
+      int ns = 0;
+      samples[ns++] = pp.p_world;
+      for (int k = 0; k < 8; ++k) {
+        const double a = 2.0 * kPi * k / 8;
+        samples[ns++] =
+            proj + 0.5 * R * (std::cos(a) * patch.u_world + std::sin(a) * patch.v_world);
+      }
+      for (int k = 0; k < ns; ++k) {
+        if (k > 0 && !SurfacePatchIndex::contains(patch, samples[k])) continue;
+        if ((samples[k] - f).norm() > R + 0.12) continue;
+        if (++tried > config.leg_search_samples) return false;
+        Foothold fh;
+        fh.p_world = samples[k];
+        fh.n_world = patch.n_world;
+        if (world.legAt(T, leg, fh).ok) return true;
+      }
+    }
+    return false;
+  }
+
+  bool bodyStateValid(const Eigen::Vector3d& p, double psi) const {
+    const auto T = bodyPose(p, psi);
+    if (!T) return false;
+    if (!world.bodyFree(*T)) return false;
+    for (Leg leg : kAllLegs) {
+      if (!legCanStand(*T, leg)) return false;
+    }
+    return true;
+  }
+};
+
+FootholdPlanner::FootholdPlanner(const RobotModel& robot, const SurfaceMap& map,
+                                 const FootholdPlannerConfig& config)
+    : impl_(std::make_unique<Impl>(robot, map, config)) {}
+FootholdPlanner::~FootholdPlanner() = default;
+
+const FootholdPlannerConfig& FootholdPlanner::config() const { return impl_->config; }
+
+std::optional<Eigen::Isometry3d> FootholdPlanner::bodyPose(const Eigen::Vector3d& p_world,
+                                                           double psi) const {
+  return impl_->bodyPose(p_world, psi);
+}
+
+double FootholdPlanner::heading(const Eigen::Matrix3d& R_world_base) {
+  const Eigen::Vector3d n = R_world_base.col(2);
+  Eigen::Vector3d x0, t_y;
+  referenceFrame(n, x0, t_y);
+  const Eigen::Vector3d x = R_world_base.col(0);
+  return std::atan2(x.dot(t_y), x.dot(x0));
+}
+
+namespace {
+
+std::shared_ptr<ob::Planner> makePlanner(const std::string& name, const ob::SpaceInformationPtr& si,
+                                         double range) {
+  if (name == "rrtconnect") {
+    auto p = std::make_shared<og::RRTConnect>(si);
+    p->setRange(range);
+    return p;
+  }
+  if (name == "rrtstar") {
+    auto p = std::make_shared<og::RRTstar>(si);
+    p->setRange(range);
+    return p;
+  }
+  if (name == "prmstar") return std::make_shared<og::PRMstar>(si);
+  if (name == "bitstar") return std::make_shared<og::BITstar>(si);
+  throw InputError("planner '" + name + "': unknown (rrtconnect, rrtstar, prmstar, bitstar)");
+}
+
+}  // namespace
+
+PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
+  const Impl& im = *impl_;
+  const FootholdPlannerConfig& cfg = im.config;
+  const auto t0 = Clock::now();
+  PlanResult result;
+  auto finish = [&](PlanStatus status, const std::string& message) {
+    result.status = status;
+    result.message = message;
+    result.planning_time_s = secondsSince(t0);
+    return result;
+  };
+  if (cfg.planner != "rrtconnect" && cfg.planner != "rrtstar" && cfg.planner != "prmstar" &&
+      cfg.planner != "bitstar")  // unknown names fail before any work
+    throw InputError("planner '" + cfg.planner +
+                     "': unknown (rrtconnect, rrtstar, prmstar, bitstar)");
+
+  // The start stance itself must hold.
+  PlanStance start = request.start;
+  {
+    const planner_detail::StanceEvaluation ev = im.world.evaluateStance(
+        start, {true, true, true, true}, request.gravity_world, im.stability);
+    if (!ev.ok) return finish(PlanStatus::kInvalidStart, "start stance: " + ev.reason);
+    start.q = ev.q;
+  }
+  static std::once_flag seeded;
+  std::call_once(seeded, [&] {
+    ompl::RNG::setSeed(cfg.seed);
+    ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
+  });
+
+  const double r = cfg.heading_radius_m;
+  const Eigen::Vector3d p_start = start.T_world_base.translation();
+  const double psi_start = heading(start.T_world_base.linear());
+  auto space = std::make_shared<ob::RealVectorStateSpace>(4);
+  ob::RealVectorBounds bounds(4);
+  const Eigen::AlignedBox3d surf = im.map.statistics().surface_bounds_world;
+  for (int i = 0; i < 3; ++i) {
+    double lo = std::min(p_start[i], request.goal_position_world[i]) - 1.0;
+    double hi = std::max(p_start[i], request.goal_position_world[i]) + 1.0;
+    if (!surf.isEmpty()) {
+      lo = std::max(lo, surf.min()[i] - 0.5);
+      hi = std::min(hi, surf.max()[i] + 0.5);
+    }
+    bounds.setLow(i, lo);
+    bounds.setHigh(i, hi);
+  }
+  bounds.setLow(3, -1.5 * kPi * r);
+  bounds.setHigh(3, 1.5 * kPi * r);
+  space->setBounds(bounds);
+
+  auto stateOf = [&](const ob::State* s, Eigen::Vector3d& p, double& psi) {
+    const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
+    p = Eigen::Vector3d(v->values[0], v->values[1], v->values[2]);
+    psi = v->values[3] / r;
+  };
+
+  const double cos_goal = std::cos(cfg.goal_normal_tolerance_deg * kPi / 180.0);
+  // Goal headings. The body is four-fold symmetric, so the headings that need no turning are the
+  // start's plus multiples of 90°; take the valid one nearest to the direction of travel (start to
+  // goal, in the goal's tangent plane). Only when none is valid, any of 16 headings.
+  std::vector<double> goal_psis;
+  const Eigen::Vector3d n_goal = request.goal_normal_world.normalized();
+  auto goalOk = [&](double psi) {
+    const auto T = im.bodyPose(request.goal_position_world, psi);
+    if (!T || T->linear().col(2).dot(n_goal) < cos_goal) return false;
+    return im.bodyStateValid(request.goal_position_world, psi);
+  };
+  auto wrap = [](double a) { return std::atan2(std::sin(a), std::cos(a)); };
+  {
+    Eigen::Vector3d travel = request.goal_position_world - p_start;
+    travel -= travel.dot(n_goal) * n_goal;
+    double psi_travel = psi_start;
+    if (travel.norm() > 1e-6) {
+      const auto Tg = im.bodyPose(request.goal_position_world, 0.0);
+      if (Tg) {
+        const Eigen::Vector3d x0 = Tg->linear().col(0), t_y = Tg->linear().col(1);
+        psi_travel = std::atan2(travel.dot(t_y), travel.dot(x0));
+      }
+    }
+    std::vector<double> turn_free;
+    for (int k = 0; k < 4; ++k) turn_free.push_back(wrap(psi_start + k * kPi / 2));
+    std::sort(turn_free.begin(), turn_free.end(), [&](double a, double b) {
+      return std::abs(wrap(a - psi_travel)) < std::abs(wrap(b - psi_travel));
+    });
+    for (double psi : turn_free) {
+      if (goalOk(psi)) {
+        goal_psis.push_back(psi);
+        break;
+      }
+    }
+    for (int k = 0; goal_psis.empty() && k < 16; ++k) {
+      const double psi = -kPi + 2.0 * kPi * k / 16;
+      if (goalOk(psi)) goal_psis.push_back(psi);
+    }
+  }
+  if (goal_psis.empty()) {
+    return finish(PlanStatus::kInvalidGoal,
+                  "no body pose at the goal with its normal within " +
+                      std::to_string(cfg.goal_normal_tolerance_deg) +
+                      " deg of the goal's where the body is free and every leg can stand");
+  }
+  if (!im.bodyStateValid(p_start, psi_start)) {
+    return finish(PlanStatus::kInvalidStart,
+                  "the body pose the surface normal field gives at the start is not valid (body "
+                  "collides or a leg finds no foothold)");
+  }
+
+  bool out_of_time = false;
+  for (int attempt = 0; attempt < cfg.max_body_paths; ++attempt) {
+    const double left = cfg.time_budget_s - secondsSince(t0);
+    if (left <= 0.0) {
+      out_of_time = true;
+      break;
+    }
+    og::SimpleSetup ss(space);
+    ss.setStateValidityChecker([&](const ob::State* s) {
+      Eigen::Vector3d p;
+      double psi;
+      stateOf(s, p, psi);
+      return im.bodyStateValid(p, psi);
+    });
+    const auto si = ss.getSpaceInformation();
+    si->setStateValidityCheckingResolution(cfg.validity_resolution_m / space->getMaximumExtent());
+    ss.setPlanner(makePlanner(cfg.planner, si, cfg.ompl_range_m));
+    ob::ScopedState<ob::RealVectorStateSpace> s0(space);
+    s0[0] = p_start.x();
+    s0[1] = p_start.y();
+    s0[2] = p_start.z();
+    s0[3] = psi_start * r;
+    ss.setStartState(s0);
+    auto goal = std::make_shared<ob::GoalStates>(si);
+    for (double psi : goal_psis) {
+      // The copy of the heading nearest to the start's, so that the body does not turn a circle.
+      {
+        const double v = (psi_start + wrap(psi - psi_start)) * r;
+        if (v < bounds.low[3] || v > bounds.high[3]) continue;
+        ob::ScopedState<ob::RealVectorStateSpace> g(space);
+        g[0] = request.goal_position_world.x();
+        g[1] = request.goal_position_world.y();
+        g[2] = request.goal_position_world.z();
+        g[3] = v;
+        goal->addState(g);
+      }
+    }
+    ss.setGoal(goal);
+    const auto tb = Clock::now();
+    ss.solve(std::min(left, cfg.body_path_time_s));
+    result.body_path_time_s += secondsSince(tb);
+    ++result.body_paths;
+    if (!ss.haveExactSolutionPath()) {
+      if (secondsSince(t0) >= cfg.time_budget_s) out_of_time = true;
+      continue;  // another attempt (fresh tree) while time is left
+    }
+    ss.simplifySolution(std::min(0.5, std::max(0.0, cfg.time_budget_s - secondsSince(t0))));
+    og::PathGeometric path = ss.getSolutionPath();
+    // Dense body poses along the path.
+    std::vector<Eigen::Isometry3d> poses;
+    for (size_t i = 0; i + 1 < path.getStateCount(); ++i) {
+      Eigen::Vector3d pa, pb;
+      double qa, qb;
+      stateOf(path.getState(i), pa, qa);
+      stateOf(path.getState(i + 1), pb, qb);
+      const int n =
+          std::max(1, static_cast<int>(std::ceil(std::hypot((pb - pa).norm(), (qb - qa) * r) /
+                                                 cfg.path_step_m)));
+      for (int k = 0; k < n; ++k) {
+        const double t = static_cast<double>(k) / n;
+        const auto T = im.bodyPose(pa + t * (pb - pa), qa + t * (qb - qa));
+        if (T) poses.push_back(*T);
+      }
+    }
+    {
+      Eigen::Vector3d pe;
+      double qe;
+      stateOf(path.getState(path.getStateCount() - 1), pe, qe);
+      const auto T = im.bodyPose(pe, qe);
+      if (T) poses.push_back(*T);
+    }
+    result.body_path_world = poses;
+    planner_detail::CrawlOutcome crawl = planner_detail::crawlAlongPath(
+        im.world, im.stability, start, poses, request.gravity_world, cfg, t0, result.rejected);
+    if (crawl.ok) {
+      result.plan = std::move(crawl.plan);
+      result.plan.body_path_world = poses;
+      return finish(PlanStatus::kFound, "");
+    }
+    result.plan = std::move(crawl.plan);  // the partial sequence, for pictures
+    result.plan.body_path_world = poses;
+    if (crawl.out_of_time) {
+      out_of_time = true;
+      result.message = crawl.reason;
+      break;
+    }
+    result.message = crawl.reason;
+  }
+  if (out_of_time && result.body_paths == 0)
+    return finish(PlanStatus::kTimeout, "time budget spent before a body path was planned");
+  if (out_of_time && !result.body_path_world.empty())
+    return finish(PlanStatus::kTimeout,
+                  "time budget spent in the foothold search: " + result.message);
+  const std::string why = result.body_path_world.empty()
+                              ? "no body path found by " + cfg.planner + " in " +
+                                    std::to_string(result.body_paths) + " attempt(s)"
+                              : "no foothold sequence along " + std::to_string(result.body_paths) +
+                                    " body path(s): " + result.message;
+  return finish(PlanStatus::kNoPath, why);
+}
+
+PlanRequest makePlanRequest(const Scene& scene, const SurfaceMap& map, const RobotModel& robot,
+                            const std::string& start_name, const std::string& goal_name) {
+  const SceneStance* stance = start_name.empty()
+                                  ? (scene.stances.empty() ? nullptr : &scene.stances.front())
+                                  : scene.findStance(start_name);
+  if (!stance) throw InputError(scene.source_file + ": no stance named '" + start_name + "'");
+  const SceneGoal* goal = goal_name.empty() ? (scene.goals.empty() ? nullptr : &scene.goals.front())
+                                            : scene.findGoal(goal_name);
+  if (!goal)
+    throw InputError(scene.source_file + ": no goal" +
+                     (goal_name.empty() ? std::string() : " named '" + goal_name + "'"));
+  PlanRequest req;
+  req.gravity_world = scene.gravity_world;
+  req.goal_position_world = goal->base_position_world;
+  req.goal_normal_world = goal->base_normal_world.normalized();
+  req.goal_tolerance_m = goal->tolerance_m;
+  req.start.T_world_base.linear() = stance->R_world_base.normalized().toRotationMatrix();
+  req.start.T_world_base.translation() = stance->base_position_world;
+  const auto nominal = robot.nominalFeet_base();
+  const Eigen::Vector3d n_body = req.start.T_world_base.linear().col(2);
+  for (int i = 0; i < kNumLegs; ++i) {
+    Foothold& f = req.start.feet[i];
+    f.p_world = stance->feet_world ? (*stance->feet_world)[i] : req.start.T_world_base * nominal[i];
+    f.n_world = n_body;
+    // The map tells the surface under the foot; without one the foot stands on nothing.
+    const auto v = map.nearestSurface(f.p_world, 2.0 * map.resolution());
+    if (v && v->hasNormal()) {
+      f.n_world = v->n_world;
+      f.surface_id = map.resolvePlaneId(v->plane_id);
+      f.quality = v->quality;
+      if (!stance->feet_world)
+        f.p_world -= v->n_world.dot(f.p_world - v->surface_point_world) * v->n_world;
+    } else {
+      f.quality = 0.0;
+    }
+  }
+  req.start.q = robot.nominalJoints();
+  return req;
+}
+
+}  // namespace ferroclimb

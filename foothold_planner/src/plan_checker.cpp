@@ -1,0 +1,282 @@
+#include "ferroclimb/foothold_planner/plan_checker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace ferroclimb {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::string fmt(const Eigen::Vector3d& v) {
+  std::ostringstream o;
+  o.precision(3);
+  o << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return o.str();
+}
+
+class Checker {
+ public:
+  Checker(const SceneMesh& mesh, const RobotModel& robot, const PlanCheckConfig& config)
+      : mesh_(mesh), robot_(robot), config_(config), stability_(robot, config.stability) {
+    report_.min_stability_margin = report_.min_adhesion_margin =
+        std::numeric_limits<double>::infinity();
+  }
+
+  void issue(int step, const std::string& what) {
+    if (static_cast<int>(report_.issues.size()) < config_.max_issues)
+      report_.issues.push_back({step, what});
+  }
+
+  // The true surface under a foot: quality, or nullopt (and an issue) if the foot is not on it.
+  std::optional<double> trueQuality(int step, Leg leg, const Foothold& f) {
+    const SurfacePoint sp = mesh_.closestPoint(f.p_world);
+    const double d = (sp.point_world - f.p_world).norm();
+    if (d > config_.contact_tolerance_m) {
+      issue(step, "foot " + toString(leg) + " at " + fmt(f.p_world) + " is " + std::to_string(d) +
+                      " m off the structure");
+      return std::nullopt;
+    }
+    const double angle =
+        std::acos(std::clamp(sp.normal_world.dot(f.n_world.normalized()), -1.0, 1.0));
+    if (angle > config_.normal_tolerance_deg * kPi / 180.0) {
+      issue(step, "foot " + toString(leg) + " at " + fmt(f.p_world) + ": normal " + fmt(f.n_world) +
+                      " differs from the surface's " + fmt(sp.normal_world));
+      return std::nullopt;
+    }
+    const Condition* c = sp.condition ? &*sp.condition : nullptr;
+    return robot_.adhesion().factor(sp.material, c);
+  }
+
+  // IK on a branch near q_prev (if given) with limits and tilt; nullopt if none.
+  std::optional<Eigen::Vector3d> legJoints(const Eigen::Isometry3d& T, Leg leg, const Foothold& f,
+                                           const std::optional<Eigen::Vector3d>& q_prev,
+                                           std::string& why) {
+    const LegKinematics& kin = robot_.leg(leg);
+    const Eigen::Matrix3d Rt = T.linear().transpose();
+    const Eigen::Vector3d n_base = Rt * f.n_world.normalized();
+    const IkResult ik = kin.inverseFoot(Rt * (f.p_world - T.translation()), n_base);
+    std::optional<Eigen::Vector3d> best;
+    double best_d = std::numeric_limits<double>::infinity();
+    bool any_in_limits = false;
+    for (const IkSolution& s : ik.solutions) {
+      if (!kin.withinLimits(s.q)) continue;
+      any_in_limits = true;
+      if (kin.ankleTilt_rad(s.q, n_base) > kin.geometry().ankle_tilt_limit_rad) continue;
+      const double d = q_prev ? (s.q - *q_prev).norm() : 0.0;
+      if (d < best_d) {
+        best_d = d;
+        best = s.q;
+      }
+    }
+    if (!best) {
+      why = ik.solutions.empty() ? "out of reach"
+            : any_in_limits      ? "ankle tilt beyond its limit"
+                                 : "out of joint limits";
+      return std::nullopt;
+    }
+    if (q_prev && best_d > config_.max_joint_jump_rad) {
+      why = "joint jump of " + std::to_string(best_d) + " rad (IK branch switch)";
+      return std::nullopt;
+    }
+    return best;
+  }
+
+  bool legClear(const Eigen::Isometry3d& T, Leg leg, const Eigen::Vector3d& q) const {
+    const LegKinematics& kin = robot_.leg(leg);
+    const Eigen::Vector3d hip = T * kin.hipPitch_base(q), knee = T * kin.knee_base(q),
+                          ankle = T * kin.ankle_base(q);
+    return !mesh_.segmentIntersects(hip, knee) && !mesh_.segmentIntersects(knee, ankle) &&
+           !mesh_.inside(knee) && !mesh_.inside(ankle);
+  }
+
+  bool bodyClear(const Eigen::Isometry3d& T) const {
+    const Eigen::Vector3d h = 0.5 * robot_.bodySize_m();
+    if (mesh_.inside(T.translation())) return false;
+    std::array<Eigen::Vector3d, 8> c;
+    for (int i = 0; i < 8; ++i)
+      c[i] = T * Eigen::Vector3d((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(),
+                                 (i & 4) ? h.z() : -h.z());
+    for (int i = 0; i < 8; ++i) {
+      for (int b : {1, 2, 4}) {
+        if (!(i & b) && mesh_.segmentIntersects(c[i], c[i | b])) return false;
+      }
+      if (mesh_.segmentIntersects(c[i], c[7 - i])) return false;  // body diagonals
+    }
+    return true;
+  }
+
+  // Verifies a support (the legs in `support` standing on `feet`) at body pose T.
+  bool support(int step, const Eigen::Isometry3d& T, const std::array<Foothold, kNumLegs>& feet,
+               const std::array<bool, kNumLegs>& support,
+               std::array<std::optional<Eigen::Vector3d>, kNumLegs>& q_prev,
+               const Eigen::Vector3d& gravity) {
+    ++report_.poses_checked;
+    if (!bodyClear(T)) {
+      issue(step, "body at " + fmt(T.translation()) + " collides with the structure");
+      return false;
+    }
+    std::array<Eigen::Vector3d, kNumLegs> q = robot_.nominalJoints();
+    std::array<FootContact, kNumLegs> contacts;
+    for (int i = 0; i < kNumLegs; ++i) {
+      if (!support[i]) {
+        if (q_prev[i]) q[i] = *q_prev[i];
+        continue;
+      }
+      const Leg leg = kAllLegs[i];
+      const auto quality = trueQuality(step, leg, feet[i]);
+      if (!quality) return false;
+      std::string why;
+      const auto qi = legJoints(T, leg, feet[i], q_prev[i], why);
+      if (!qi) {
+        issue(step,
+              "leg " + toString(leg) + " with the body at " + fmt(T.translation()) + ": " + why);
+        return false;
+      }
+      if (!legClear(T, leg, *qi)) {
+        issue(step, "leg " + toString(leg) + " with the body at " + fmt(T.translation()) +
+                        " collides with the structure");
+        return false;
+      }
+      q[i] = *qi;
+      q_prev[i] = *qi;
+      contacts[i] = {feet[i].p_world, feet[i].n_world.normalized(), *quality};
+    }
+    const StaticStabilityResult r = stability_.evaluate(T, q, contacts, support, gravity);
+    if (!r.feasible) {
+      issue(step, "body at " + fmt(T.translation()) + ": no static force distribution holds it (" +
+                      toString(r.failure) + ", stability margin " +
+                      std::to_string(r.stability_margin) + ")");
+      return false;
+    }
+    report_.min_stability_margin = std::min(report_.min_stability_margin, r.stability_margin);
+    report_.min_adhesion_margin = std::min(report_.min_adhesion_margin, r.adhesion_margin);
+    return true;
+  }
+
+  bool shift(int step, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
+             const std::array<Foothold, kNumLegs>& feet,
+             std::array<std::optional<Eigen::Vector3d>, kNumLegs>& q_prev,
+             const Eigen::Vector3d& gravity) {
+    const double dist = (b.translation() - a.translation()).norm();
+    const double angle = Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+    const int n =
+        std::max(1, static_cast<int>(std::ceil(std::max(dist / 0.01, angle / (2.0 * kPi / 180)))));
+    for (int k = 0; k <= n; ++k) {
+      if (!support(step, interpolateBodyPose(a, b, static_cast<double>(k) / n), feet,
+                   {true, true, true, true}, q_prev, gravity))
+        return false;
+    }
+    return true;
+  }
+
+  bool swing(int step, const PlanStep& s, double clearance) {
+    const double L = robot_.legGeometry().foot_length_m;
+    const Eigen::Vector3d a0 = s.from.p_world + L * s.from.n_world.normalized();
+    const Eigen::Vector3d a1 = a0 + clearance * s.from.n_world.normalized();
+    const Eigen::Vector3d b0 = s.to.p_world + L * s.to.n_world.normalized();
+    const Eigen::Vector3d b1 = b0 + clearance * s.to.n_world.normalized();
+    const LegKinematics& kin = robot_.leg(s.leg);
+    const Eigen::Isometry3d Tinv = s.T_world_base.inverse();
+    const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 3> segs = {
+        std::make_pair(a0, a1), std::make_pair(a1, b1), std::make_pair(b1, b0)};
+    for (const auto& [p, q] : segs) {
+      if (mesh_.segmentIntersects(p, q)) {
+        issue(step, "swing of " + toString(s.leg) + " from " + fmt(p) + " to " + fmt(q) +
+                        " passes through the structure");
+        return false;
+      }
+      const int n = std::max(1, static_cast<int>(std::ceil((q - p).norm() / 0.01)));
+      for (int k = 0; k <= n; ++k) {
+        const Eigen::Vector3d x = p + (q - p) * (static_cast<double>(k) / n);
+        const IkResult ik = kin.inverse(Tinv * x);
+        if (ik.status != IkStatus::kOk) {
+          issue(step,
+                "swing of " + toString(s.leg) + ": ankle at " + fmt(x) + " " + toString(ik.status));
+          return false;
+        }
+      }
+    }
+    const Eigen::Vector3d fa = s.from.p_world + clearance * s.from.n_world.normalized();
+    const Eigen::Vector3d fb = s.to.p_world + clearance * s.to.n_world.normalized();
+    if (mesh_.segmentIntersects(fa, fb)) {
+      issue(step, "swing of " + toString(s.leg) + ": the magnet face hits the structure");
+      return false;
+    }
+    return true;
+  }
+
+  PlanCheckReport run(const FootholdPlan& plan, const std::optional<PlanGoal>& goal) {
+    const Eigen::Vector3d gravity = mesh_.scene().gravity_world;
+    if (const std::string e = plan.consistencyError(); !e.empty()) {
+      issue(-1, "inconsistent plan: " + e);
+      return finish();
+    }
+    std::array<std::optional<Eigen::Vector3d>, kNumLegs> q_prev;
+    const auto& st = plan.stances;
+    shift(-1, st[0].T_world_base, st[0].T_world_base, st[0].feet, q_prev, gravity);
+    for (size_t k = 0; k < plan.steps.size(); ++k) {
+      const PlanStep& s = plan.steps[k];
+      const int ki = static_cast<int>(k);
+      shift(ki, st[k].T_world_base, s.T_world_base, st[k].feet, q_prev, gravity);
+      std::array<bool, kNumLegs> three = {true, true, true, true};
+      three[index(s.leg)] = false;
+      support(ki, s.T_world_base, st[k].feet, three, q_prev, gravity);
+      swing(ki, s, plan.swing_clearance_m);
+      q_prev[index(s.leg)].reset();  // the swing leg comes down on whatever branch fits
+      support(ki, s.T_world_base, st[k + 1].feet, {true, true, true, true}, q_prev, gravity);
+    }
+    const int fin = static_cast<int>(plan.steps.size());
+    shift(fin, st.back().T_world_base, plan.T_world_base_final, st.back().feet, q_prev, gravity);
+    if (goal) {
+      const double d = (plan.T_world_base_final.translation() - goal->position_world).norm();
+      if (d > goal->tolerance_m)
+        issue(fin, "final body position is " + std::to_string(d) + " m from the goal");
+      const double a = std::acos(std::clamp(
+          plan.T_world_base_final.linear().col(2).dot(goal->normal_world.normalized()), -1.0, 1.0));
+      if (a > config_.goal_normal_tolerance_deg * kPi / 180.0)
+        issue(fin, "final body normal is " + std::to_string(a * 180 / kPi) + " deg off the goal's");
+    }
+    return finish();
+  }
+
+  PlanCheckReport finish() {
+    report_.ok = report_.issues.empty();
+    if (!std::isfinite(report_.min_stability_margin)) report_.min_stability_margin = 0.0;
+    if (!std::isfinite(report_.min_adhesion_margin)) report_.min_adhesion_margin = 0.0;
+    return report_;
+  }
+
+ private:
+  const SceneMesh& mesh_;
+  const RobotModel& robot_;
+  const PlanCheckConfig& config_;
+  StaticStabilityChecker stability_;
+  PlanCheckReport report_;
+};
+
+}  // namespace
+
+std::string PlanCheckReport::summary() const {
+  std::ostringstream o;
+  if (ok) {
+    o << "plan valid: " << poses_checked << " body poses checked, min stability margin "
+      << min_stability_margin << ", min adhesion margin " << min_adhesion_margin;
+  } else if (issues.empty()) {
+    o << "not checked";
+  } else {
+    o << "plan invalid (" << issues.size() << " issue(s)); first, at step " << issues.front().step
+      << ": " << issues.front().what;
+  }
+  return o.str();
+}
+
+PlanCheckReport checkPlan(const SceneMesh& mesh, const RobotModel& robot, const FootholdPlan& plan,
+                          const std::optional<PlanGoal>& goal, const PlanCheckConfig& config) {
+  Checker c(mesh, robot, config);
+  return c.run(plan, goal);
+}
+
+}  // namespace ferroclimb

@@ -1,0 +1,83 @@
+#pragma once
+// The planner's checks of legs, stances, body shifts and swings against the SurfaceMap, and the
+// greedy crawl along a body path that uses them (see foothold_planner.h, step 2).
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include "ferroclimb/foothold_planner/foothold_planner.h"
+
+namespace ferroclimb::planner_detail {
+
+struct LegEvaluation {
+  bool ok = false;
+  RejectReason reason = RejectReason::kUnreachable;
+  Eigen::Vector3d q = Eigen::Vector3d::Zero();
+  double tilt_margin_rad = 0.0;
+};
+
+struct StanceEvaluation {
+  bool ok = false;
+  RejectReason failure = RejectReason::kUnreachable;
+  std::string reason;
+  std::array<Eigen::Vector3d, kNumLegs> q{};
+  double stability_margin = 0.0;
+  double adhesion_margin = 0.0;
+  double tilt_margin_rad = 0.0;
+};
+
+/// The robot in the map: legs, body box, stances, shifts and swings.
+class MapWorld {
+ public:
+  MapWorld(const RobotModel& robot, const SurfaceMap& map, const FootholdPlannerConfig& config);
+
+  const RobotModel& robot() const { return robot_; }
+  const SurfaceMap& map() const { return map_; }
+  /// IK (a branch within limits whose ankle tilt is within its limit) and leg segments free.
+  /// With q_prev (a leg in stance): the valid branch nearest to it, no further than
+  /// max_joint_jump_rad.
+  LegEvaluation legAt(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f,
+                      const Eigen::Vector3d* q_prev = nullptr) const;
+  /// IK and tilt only (no collision): for looking ahead along the path.
+  bool legReachable(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f) const;
+  bool bodyFree(const Eigen::Isometry3d& T_world_base) const;
+  /// Every supporting leg, the body and static force feasibility of the supporting feet (legs not
+  /// in support keep the joint angles in stance.q for the mass distribution). Legs marked
+  /// `continuous` must stay on the IK branch of stance.q.
+  StanceEvaluation evaluateStance(const PlanStance& stance,
+                                  const std::array<bool, kNumLegs>& support,
+                                  const Eigen::Vector3d& gravity_world,
+                                  const StaticStabilityChecker& stability,
+                                  const std::array<bool, kNumLegs>& continuous = {}) const;
+  /// The straight body shift from `a` to `b` with the four feet of `feet` down, checked every
+  /// 2 cm / 3°. The result's margins are the worst over the shift.
+  StanceEvaluation evaluateShift(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
+                                 const PlanStance& feet, const Eigen::Vector3d& gravity_world,
+                                 const StaticStabilityChecker& stability) const;
+  /// The swing of `leg` from `from` to `to` with the body still at T_world_base: lift along the
+  /// old normal, straight across, down along the new normal; reachable and free.
+  std::optional<RejectReason> swingProblem(const Eigen::Isometry3d& T_world_base, Leg leg,
+                                           const Foothold& from, const Foothold& to) const;
+
+ private:
+  const RobotModel& robot_;
+  const SurfaceMap& map_;
+  const FootholdPlannerConfig& config_;
+};
+
+struct CrawlOutcome {
+  bool ok = false;
+  bool out_of_time = false;
+  std::string reason;
+  FootholdPlan plan;
+};
+
+CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker& stability,
+                            const PlanStance& start, const std::vector<Eigen::Isometry3d>& poses,
+                            const Eigen::Vector3d& gravity_world,
+                            const FootholdPlannerConfig& config,
+                            std::chrono::steady_clock::time_point t0,
+                            std::vector<RejectedFoothold>& rejected);
+
+}  // namespace ferroclimb::planner_detail

@@ -1,0 +1,83 @@
+#include "surface_patches_index.h"
+
+#include <cmath>
+
+namespace ferroclimb::planner_detail {
+namespace {
+
+bool insidePolygon(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& q) {
+  bool inside = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d& a = poly[i];
+    const Eigen::Vector2d& b = poly[j];
+    if ((a.y() > q.y()) != (b.y() > q.y()) &&
+        q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x())
+      inside = !inside;
+  }
+  return inside;
+}
+
+Eigen::Vector2d closestOnBoundary(const std::vector<Eigen::Vector2d>& poly,
+                                  const Eigen::Vector2d& q) {
+  Eigen::Vector2d best = poly.front();
+  double best_d2 = (q - best).squaredNorm();
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d a = poly[j], ab = poly[i] - poly[j];
+    const double l2 = ab.squaredNorm();
+    const double t = l2 > 0 ? std::clamp((q - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+    const Eigen::Vector2d c = a + t * ab;
+    const double d2 = (q - c).squaredNorm();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best = c;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+SurfacePatchIndex::SurfacePatchIndex(const std::vector<SurfacePatch>& patches) {
+  for (const SurfacePatch& sp : patches) {
+    if (sp.boundary_world.size() < 3) continue;
+    IndexedPatch p;
+    p.plane_id = sp.plane_id;
+    p.n_world = sp.n_world.normalized();
+    p.d = sp.d;
+    p.origin_world = sp.centroid_world - (p.n_world.dot(sp.centroid_world) + p.d) * p.n_world;
+    const Eigen::Vector3d ref =
+        std::abs(p.n_world.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    p.u_world = (ref - ref.dot(p.n_world) * p.n_world).normalized();
+    p.v_world = p.n_world.cross(p.u_world);
+    for (const Eigen::Vector3d& b : sp.boundary_world) {
+      const Eigen::Vector3d r = b - p.origin_world;
+      p.boundary.emplace_back(r.dot(p.u_world), r.dot(p.v_world));
+      p.bounds_world.extend(b);
+    }
+    p.quality = sp.mean_quality;
+    patches_.push_back(std::move(p));
+  }
+}
+
+bool SurfacePatchIndex::contains(const IndexedPatch& patch, const Eigen::Vector3d& p_world) {
+  const Eigen::Vector3d r = p_world - patch.origin_world;
+  return insidePolygon(patch.boundary, {r.dot(patch.u_world), r.dot(patch.v_world)});
+}
+
+void SurfacePatchIndex::closestPoints(const Eigen::Vector3d& p_world, double radius_m,
+                                      std::vector<PatchPoint>& out) const {
+  out.clear();
+  for (const IndexedPatch& patch : patches_) {
+    const double signed_d = patch.n_world.dot(p_world) + patch.d;
+    if (signed_d < -0.02 || signed_d > radius_m) continue;  // behind the steel, or too far
+    if (patch.bounds_world.exteriorDistance(p_world) > radius_m) continue;
+    const Eigen::Vector3d r = p_world - patch.origin_world;
+    Eigen::Vector2d q(r.dot(patch.u_world), r.dot(patch.v_world));
+    if (!insidePolygon(patch.boundary, q)) q = closestOnBoundary(patch.boundary, q);
+    const Eigen::Vector3d c = patch.origin_world + q.x() * patch.u_world + q.y() * patch.v_world;
+    const double dist = (c - p_world).norm();
+    if (dist <= radius_m) out.push_back({&patch, c, dist});
+  }
+}
+
+}  // namespace ferroclimb::planner_detail
