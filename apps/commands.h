@@ -20,6 +20,7 @@ void addDatasetCommand(CLI::App& app);
 void addPerceiveCommand(CLI::App& app);
 void addMapCommand(CLI::App& app);
 void addRunCommand(CLI::App& app);
+void addPlanCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
 
 }  // namespace ferroclimb::apps

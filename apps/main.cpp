@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   ferroclimb::apps::addPerceiveCommand(app);
   ferroclimb::apps::addRunCommand(app);
   ferroclimb::apps::addMapCommand(app);
+  ferroclimb::apps::addPlanCommand(app);
   ferroclimb::apps::addBenchCommand(app);
   try {
     app.parse(argc, argv);

@@ -255,9 +255,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     bounds.setLow(i, lo);
     bounds.setHigh(i, hi);
   }
-  bounds.setLow(3, -1.5 * kPi * r);
-  bounds.setHigh(3, 1.5 * kPi * r);
-  space->setBounds(bounds);
+  space->setBounds(bounds);  // heading bounds are set once the goal headings are known
 
   auto stateOf = [&](const ob::State* s, Eigen::Vector3d& p, double& psi) {
     const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
@@ -309,6 +307,19 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
                   "no body pose at the goal with its normal within " +
                       std::to_string(cfg.goal_normal_tolerance_deg) +
                       " deg of the goal's where the body is free and every leg can stand");
+  }
+  // Headings between the start's and the goal's, widened by heading_window_rad: the body is
+  // four-fold symmetric, so turning more is never needed to reach a turn-free goal heading.
+  {
+    double lo = psi_start, hi = psi_start;
+    for (double psi : goal_psis) {
+      const double g = psi_start + wrap(psi - psi_start);
+      lo = std::min(lo, g);
+      hi = std::max(hi, g);
+    }
+    bounds.setLow(3, (lo - cfg.heading_window_rad) * r);
+    bounds.setHigh(3, (hi + cfg.heading_window_rad) * r);
+    space->setBounds(bounds);
   }
   if (!im.bodyStateValid(p_start, psi_start)) {
     return finish(PlanStatus::kInvalidStart,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 namespace ferroclimb::planner_detail {
@@ -230,35 +231,45 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
   auto indexAt = [&](double s) {
     return static_cast<int>(std::lower_bound(arc.begin(), arc.end(), s) - arc.begin());
   };
-  PlanStance cur = start;
-  out.plan.stances.push_back(cur);
+  out.plan.stances.push_back(start);
   out.plan.swing_clearance_m = cfg.swing_clearance_m;
-  int s = 0;
-  int next = 0;
   const std::array<bool, kNumLegs> all = {true, true, true, true};
   std::vector<SurfaceVoxel> voxels;
   auto elapsed = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
-  for (int step = 0; step < cfg.max_steps; ++step) {
+  int expansions = 0;
+  int best_steps = 0;
+  double best_progress = 0.0;
+  std::string last_failure = "no leg can step";
+  FootholdPlan best_partial = out.plan;
+
+  // Depth-first search over steps: at each stance the legs in crawl order (from `next`), for each
+  // its best few footholds; the first sequence that reaches the end of the path wins. Bounded by
+  // max_search_expansions and the time budget.
+  std::function<bool(const PlanStance&, int, int)> search = [&](const PlanStance& cur, int s,
+                                                                int next) -> bool {
+    const int step = static_cast<int>(out.plan.steps.size());
+    if (arc[s] > best_progress || (arc[s] == best_progress && step > best_steps)) {
+      best_progress = arc[s];
+      best_steps = step;
+      best_partial = out.plan;
+    }
     if (elapsed() > cfg.time_budget_s) {
       out.out_of_time = true;
-      out.reason = "time budget spent after " + std::to_string(step) + " steps";
-      return out;
+      return false;
     }
+    if (step >= cfg.max_steps || ++expansions > cfg.max_search_expansions) return false;
     // Done when the body can shift to the end of the path with the feet where they are.
     if (arc[last] - arc[s] <= cfg.stride_m) {
       const StanceEvaluation fin =
           world.evaluateShift(cur.T_world_base, poses[last], cur, g, stability);
       if (fin.ok) {
         out.plan.T_world_base_final = poses[last];
-        out.ok = true;
-        return out;
+        return true;
       }
     }
-    bool stepped = false;
-    std::string last_failure = "no leg can step";
-    for (int t = 0; t < kNumLegs && !stepped; ++t) {
+    for (int t = 0; t < kNumLegs; ++t) {
       const Leg leg = kCrawlOrder[(next + t) % kNumLegs];
       const int li = index(leg);
       std::array<bool, kNumLegs> support = all;
@@ -306,7 +317,7 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
       world.map().surfaceVoxels(Eigen::AlignedBox3d(target - half, target + half), voxels);
       int recorded = 0;
       auto reject = [&](const Eigen::Vector3d& p, RejectReason r) {
-        if (recorded++ < 400) rejected.push_back({leg, step, p, r});
+        if (recorded++ < 300 && rejected.size() < 200000) rejected.push_back({leg, step, p, r});
       };
       struct Scored {
         double score;
@@ -316,8 +327,7 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
       std::vector<Scored> scored;
       const Eigen::Vector3d y_body = T.linear().col(1);
       const Eigen::Vector3d nominal_now = T * nominal[li];
-      for (size_t vi = 0; vi < voxels.size(); ++vi) {
-        const SurfaceVoxel& v = voxels[vi];
+      for (const SurfaceVoxel& v : voxels) {
         if (!v.hasNormal()) continue;
         const Eigen::Vector3d& p = v.surface_point_world;
         if (v.n_world.dot(T.translation() - p) <= 0.0) continue;  // faces away from the body
@@ -344,9 +354,16 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
       }
       std::sort(scored.begin(), scored.end(),
                 [](const Scored& a, const Scored& b) { return a.score > b.score; });
+      int tried = 0;
+      std::vector<Foothold> taken;
       for (const Scored& c : scored) {
+        if (tried >= cfg.search_branching) break;
         const Foothold& f = c.f;
         const Eigen::Vector3d& p = f.p_world;
+        // Alternatives should differ: skip footholds next to one already tried.
+        bool near_taken = false;
+        for (const Foothold& o : taken) near_taken |= (o.p_world - p).norm() < 0.06;
+        if (near_taken) continue;
         if (const auto problem = world.swingProblem(T, leg, cur.feet[li], f)) {
           reject(p, *problem);
           continue;
@@ -363,6 +380,8 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
           reject(p, st.failure);
           continue;
         }
+        ++tried;
+        taken.push_back(f);
         PlanStep ps;
         ps.leg = leg;
         ps.from = cur.feet[li];
@@ -376,25 +395,33 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
         after.q = st.q;
         out.plan.steps.push_back(ps);
         out.plan.stances.push_back(after);
-        cur = after;
-        s = j_best;
-        next = (static_cast<int>(std::find(kCrawlOrder.begin(), kCrawlOrder.end(), leg) -
-                                 kCrawlOrder.begin()) +
-                1) %
-               kNumLegs;
-        stepped = true;
-        break;
+        const int after_next =
+            (static_cast<int>(std::find(kCrawlOrder.begin(), kCrawlOrder.end(), leg) -
+                              kCrawlOrder.begin()) +
+             1) %
+            kNumLegs;
+        if (search(after, j_best, after_next)) return true;
+        out.plan.steps.pop_back();
+        out.plan.stances.pop_back();
+        if (out.out_of_time || expansions > cfg.max_search_expansions) return false;
       }
-      if (!stepped) last_failure = "leg " + toString(leg) + ": no foothold that makes progress";
+      if (tried == 0) last_failure = "leg " + toString(leg) + ": no foothold that makes progress";
     }
-    if (!stepped) {
-      out.reason = "stuck after " + std::to_string(out.plan.steps.size()) + " steps, " +
-                   std::to_string(static_cast<int>(100.0 * arc[s] / std::max(1e-9, arc[last]))) +
-                   " % along the body path (" + last_failure + ")";
-      return out;
-    }
+    return false;
+  };
+  if (search(start, 0, 0)) {
+    out.ok = true;
+    return out;
   }
-  out.reason = "more than " + std::to_string(cfg.max_steps) + " steps";
+  out.plan = best_partial;
+  const int pct = static_cast<int>(100.0 * best_progress / std::max(1e-9, arc[last]));
+  if (out.out_of_time) {
+    out.reason = "time budget spent; got " + std::to_string(pct) + " % along the body path";
+  } else {
+    out.reason = "no step sequence found (" + std::to_string(expansions) +
+                 " stances expanded); got " + std::to_string(best_steps) + " steps, " +
+                 std::to_string(pct) + " % along the body path (last: " + last_failure + ")";
+  }
   return out;
 }
 

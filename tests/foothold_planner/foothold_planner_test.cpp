@@ -96,6 +96,27 @@ TEST(FootholdPlanner, ClimbsFromTheWallOntoTheCeilingWithACheckedPlan) {
   EXPECT_EQ(feetOnNormal(p.stances.back(), {0, 0, -1}), 4);
 }
 
+// The other concave 90° corners, from the same planner: (scene, normal of the start surface, normal
+// of the goal surface).
+class ConcaveCorner
+    : public ::testing::TestWithParam<std::tuple<const char*, Eigen::Vector3d, Eigen::Vector3d>> {};
+
+TEST_P(ConcaveCorner, IsCrossedWithACheckedPlanThatEndsWithAllFeetOnTheNewSurface) {
+  const auto& [scene, n_from, n_to] = GetParam();
+  const Outcome o = planAndCheck(scene, "");
+  ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
+  EXPECT_TRUE(o.check.ok) << o.check.summary();
+  EXPECT_EQ(feetOnNormal(o.result.plan.stances.front(), n_from), 4);
+  EXPECT_EQ(feetOnNormal(o.result.plan.stances.back(), n_to), 4);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Scenes, ConcaveCorner,
+    ::testing::Values(
+        std::make_tuple("ground_to_wall", Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(-1, 0, 0)),
+        std::make_tuple("ceiling_to_wall", Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(-1, 0, 0)),
+        std::make_tuple("wall_to_ground", Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(0, 0, 1))));
+
 TEST(FootholdPlanner, AnswersNoPathBeyondAStripTooWideToStepOverWithinTheBudget) {
   FootholdPlannerConfig config;
   config.time_budget_s = 6.0;

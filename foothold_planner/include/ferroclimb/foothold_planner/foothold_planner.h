@@ -50,9 +50,11 @@ struct FootholdPlannerConfig {
   std::string planner = "rrtconnect";
   double time_budget_s = 10.0;    ///< whole plan: body paths and footholds
   double body_path_time_s = 3.0;  ///< per body path attempt (optimising planners use it all)
-  int max_body_paths = 4;
-  unsigned int seed = 1;           ///< OMPL's random seed (plans are reproducible)
-  double heading_radius_m = 0.15;  ///< metres per radian of heading in the state metric
+  int max_body_paths = 8;
+  unsigned int seed = 1;          ///< OMPL's random seed (plans are reproducible)
+  double heading_radius_m = 0.3;  ///< metres per radian of heading in the state metric
+  /// Headings explored beyond the range between the start's and the goal's.
+  double heading_window_rad = 0.6;
   double normal_blend_radius_m = 0.45;
   double body_clearance_m = 0.01;
   double ompl_range_m = 0.25;
@@ -73,6 +75,10 @@ struct FootholdPlannerConfig {
   /// Largest joint change between two checks of a standing leg (more: an IK branch switch).
   double max_joint_jump_rad = 0.3;
   int max_steps = 400;
+  /// Depth-first search over steps: footholds tried per leg at each stance, and the most stances
+  /// expanded per body path.
+  int search_branching = 2;
+  int max_search_expansions = 150;
   /// Goal: body within the goal's tolerance and its z axis within this angle of the goal normal.
   double goal_normal_tolerance_deg = 20.0;
   StaticStabilityConfig stability;

@@ -1,0 +1,241 @@
+// ferroclimb plan --scene SCENE [--map MAP.ot] [--start NAME] [--goal NAME] --out plan.json
+// [--image plan.png]: a foothold plan from a scene's stance to its goal over a SurfaceMap (the
+// scene's true surfaces, or a saved map), as JSON (ARCHITECTURE.md). ferroclimb plan --check
+// PLAN.json [--scene SCENE]: re-verifies a written plan against the scene's true geometry.
+
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+
+#include "commands.h"
+#include "ferroclimb/core/atomic_file.h"
+#include "ferroclimb/core/errors.h"
+#include "ferroclimb/datasets/scene_mesh.h"
+#include "ferroclimb/foothold_planner/foothold_planner.h"
+#include "ferroclimb/foothold_planner/plan_checker.h"
+#include "ferroclimb/foothold_planner/plan_image.h"
+#include "json_output.h"
+
+namespace ferroclimb::apps {
+namespace {
+
+struct PlanArgs {
+  std::string scene;
+  std::string map;
+  std::string start;
+  std::string goal;
+  std::string out;
+  std::string image;
+  std::string check;
+  std::string robot;
+  std::string planner = "rrtconnect";
+  double time_budget_s = 10.0;
+  double payload_kg = 0.0;
+  double safety_factor = 2.0;
+  unsigned int seed = 1;
+};
+
+nlohmann::json quatJson(const Eigen::Matrix3d& R) {
+  const Eigen::Quaterniond q(R);
+  return nlohmann::json::array({q.w(), q.x(), q.y(), q.z()});
+}
+
+nlohmann::json poseJson(const Eigen::Isometry3d& T) {
+  return {{"base_position", toJson(Eigen::Vector3d(T.translation()))},
+          {"base_quaternion_wxyz", quatJson(T.linear())}};
+}
+
+nlohmann::json footJson(const Foothold& f) {
+  return {{"p", toJson(f.p_world)},
+          {"normal", toJson(f.n_world)},
+          {"surface_id", f.surface_id},
+          {"quality", f.quality}};
+}
+
+nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::string& scene) {
+  nlohmann::json steps = nlohmann::json::array();
+  for (const PlanStep& s : r.plan.steps) {
+    steps.push_back({{"leg", toString(s.leg)},
+                     {"to", toJson(s.to.p_world)},
+                     {"normal", toJson(s.to.n_world)},
+                     {"surface_id", s.to.surface_id},
+                     {"quality", s.to.quality},
+                     {"body", poseJson(s.T_world_base)},
+                     {"stability_margin", s.stability_margin},
+                     {"adhesion_margin", s.adhesion_margin},
+                     {"tilt_margin_rad", s.tilt_margin_rad}});
+  }
+  const bool found = r.status == PlanStatus::kFound;
+  nlohmann::json start = poseJson(req.start.T_world_base);
+  nlohmann::json feet = nlohmann::json::object();
+  for (Leg l : kAllLegs) feet[toString(l)] = footJson(req.start.feet[index(l)]);
+  start["feet"] = feet;
+  nlohmann::json out = {{"status", toString(r.status)},
+                        {"message", r.message},
+                        {"scene", scene},
+                        {"steps", found ? steps : nlohmann::json::array()},
+                        {"metrics",
+                         {{"steps", found ? r.plan.steps.size() : 0},
+                          {"planning_time_s", r.planning_time_s},
+                          {"body_path_time_s", r.body_path_time_s},
+                          {"body_paths", r.body_paths},
+                          {"min_adhesion_margin", found ? r.plan.minAdhesionMargin() : 0.0},
+                          {"min_stability_margin", found ? r.plan.minStabilityMargin() : 0.0},
+                          {"rejected_candidates", r.rejected.size()}}},
+                        {"start", start},
+                        {"goal",
+                         {{"base_position", toJson(req.goal_position_world)},
+                          {"base_normal", toJson(req.goal_normal_world)},
+                          {"tolerance_m", req.goal_tolerance_m}}},
+                        {"swing_clearance_m", r.plan.swing_clearance_m}};
+  if (found) out["final"] = poseJson(r.plan.T_world_base_final);
+  return out;
+}
+
+Eigen::Vector3d vec(const nlohmann::json& j, const std::string& file, const std::string& key) {
+  if (!j.is_array() || j.size() != 3) throw InputError(file + ": " + key + ": expected [x, y, z]");
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+Eigen::Isometry3d pose(const nlohmann::json& j, const std::string& file, const std::string& key) {
+  const auto& q = j.at("base_quaternion_wxyz");
+  if (!q.is_array() || q.size() != 4) throw InputError(file + ": " + key + ": bad quaternion");
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  T.translation() = vec(j.at("base_position"), file, key + ".base_position");
+  return T;
+}
+
+Foothold foot(const nlohmann::json& j, const std::string& file, const std::string& key) {
+  Foothold f;
+  f.p_world = vec(j.at("p"), file, key + ".p");
+  f.n_world = vec(j.at("normal"), file, key + ".normal").normalized();
+  f.surface_id = j.value("surface_id", -1);
+  f.quality = j.value("quality", 1.0);
+  return f;
+}
+
+int runCheck(const PlanArgs& args) {
+  nlohmann::json j;
+  {
+    std::ifstream in(args.check);
+    if (!in) throw InputError(args.check + ": cannot read the plan");
+    try {
+      in >> j;
+    } catch (const std::exception& e) {
+      throw InputError(args.check + ": not JSON (" + e.what() + ")");
+    }
+  }
+  FootholdPlan plan;
+  std::optional<PlanGoal> goal;
+  std::string scene_file = args.scene;
+  try {
+    if (j.at("status") != "found")
+      throw InputError(args.check + ": status is " + j.at("status").dump() + ", no plan to check");
+    if (scene_file.empty()) scene_file = j.at("scene").get<std::string>();
+    PlanStance s;
+    s.T_world_base = pose(j.at("start"), args.check, "start");
+    for (Leg l : kAllLegs)
+      s.feet[index(l)] = foot(j.at("start").at("feet").at(toString(l)), args.check, "start.feet");
+    plan.stances.push_back(s);
+    for (const auto& js : j.at("steps")) {
+      PlanStep st;
+      const auto leg = legFromString(js.at("leg").get<std::string>());
+      if (!leg) throw InputError(args.check + ": steps: unknown leg " + js.at("leg").dump());
+      st.leg = *leg;
+      st.from = plan.stances.back().feet[index(*leg)];
+      st.to.p_world = vec(js.at("to"), args.check, "steps.to");
+      st.to.n_world = vec(js.at("normal"), args.check, "steps.normal").normalized();
+      st.to.surface_id = js.value("surface_id", -1);
+      st.to.quality = js.value("quality", 1.0);
+      st.T_world_base = pose(js.at("body"), args.check, "steps.body");
+      plan.steps.push_back(st);
+      PlanStance next = plan.stances.back();
+      next.T_world_base = st.T_world_base;
+      next.feet[index(*leg)] = st.to;
+      plan.stances.push_back(next);
+    }
+    plan.T_world_base_final = pose(j.at("final"), args.check, "final");
+    plan.swing_clearance_m = j.value("swing_clearance_m", 0.05);
+    const auto& g = j.at("goal");
+    goal = PlanGoal{vec(g.at("base_position"), args.check, "goal.base_position"),
+                    vec(g.at("base_normal"), args.check, "goal.base_normal"),
+                    g.at("tolerance_m").get<double>()};
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(args.check + ": not a plan (" + e.what() + ")");
+  }
+  const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
+  const Scene scene = loadScene(resolveScene(scene_file));
+  const SceneMesh mesh(scene);
+  PlanCheckConfig config;
+  config.stability.payload_kg = args.payload_kg;
+  config.stability.safety_factor = args.safety_factor;
+  const PlanCheckReport report = checkPlan(mesh, robot, plan, goal, config);
+  std::cout << report.summary() << "\n";
+  for (const PlanIssue& i : report.issues)
+    std::cout << "  step " << i.step << ": " << i.what << "\n";
+  if (!report.ok) throw RunError(args.check + ": " + report.summary());
+  return 0;
+}
+
+void runPlan(const PlanArgs& args) {
+  if (!args.check.empty()) {
+    runCheck(args);
+    return;
+  }
+  if (args.scene.empty()) throw InputError("plan: --scene is required (or --check PLAN.json)");
+  if (args.out.empty()) throw InputError("plan: --out is required");
+  if (args.time_budget_s <= 0) throw InputError("plan: --time-budget must be positive");
+  if (args.safety_factor < 1.0) throw InputError("plan: --safety-factor must be at least 1");
+  if (args.payload_kg < 0) throw InputError("plan: --payload must not be negative");
+  const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
+  const std::string scene_file = resolveScene(args.scene);
+  const Scene scene = loadScene(scene_file);
+  std::unique_ptr<SurfaceMap> map;
+  if (args.map.empty()) {
+    const SceneMesh mesh(scene);
+    map = std::make_unique<SurfaceMap>(SurfaceMap::fromScene(mesh, robot.adhesion()));
+  } else {
+    map = std::make_unique<SurfaceMap>(SurfaceMap::load(args.map));
+  }
+  FootholdPlannerConfig config;
+  config.planner = args.planner;
+  config.time_budget_s = args.time_budget_s;
+  config.seed = args.seed;
+  config.stability.payload_kg = args.payload_kg;
+  config.stability.safety_factor = args.safety_factor;
+  FootholdPlanner planner(robot, *map, config);
+  const PlanRequest request = makePlanRequest(scene, *map, robot, args.start, args.goal);
+  const PlanResult result = planner.plan(request);
+  writeTextAtomically(args.out, planJson(result, request, scene_file).dump(2) + "\n");
+  if (!args.image.empty()) writePlanImage(args.image, *map, request, result);
+  std::cerr << "plan: " << toString(result.status) << ", " << result.plan.steps.size()
+            << " steps in " << result.planning_time_s << " s -> " << args.out << "\n";
+  if (result.status != PlanStatus::kFound)
+    throw RunError(scene_file + ": " + toString(result.status) + ": " + result.message);
+}
+
+}  // namespace
+
+void addPlanCommand(CLI::App& app) {
+  auto args = std::make_shared<PlanArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "plan", "plan footholds from a scene's stance to its goal, or --check a written plan");
+  cmd->add_option("--scene", args->scene, "scene file or stored scene name");
+  cmd->add_option("--map", args->map, "a saved SurfaceMap (default: the scene's true surfaces)");
+  cmd->add_option("--start", args->start, "start stance name (default: the scene's first)");
+  cmd->add_option("--goal", args->goal, "goal name (default: the scene's first)");
+  cmd->add_option("--out", args->out, "plan JSON to write");
+  cmd->add_option("--image", args->image, "debug picture (PNG) to write");
+  cmd->add_option("--check", args->check, "re-verify this plan JSON against the true scene");
+  cmd->add_option("--robot", args->robot, "robot configuration (default: config/magnecko.yaml)");
+  cmd->add_option("--planner", args->planner, "rrtconnect | rrtstar | prmstar | bitstar");
+  cmd->add_option("--time-budget", args->time_budget_s, "seconds for the whole plan");
+  cmd->add_option("--payload", args->payload_kg, "payload mass, kg (at the base origin)");
+  cmd->add_option("--safety-factor", args->safety_factor, "on the magnets' normal hold");
+  cmd->add_option("--seed", args->seed, "OMPL random seed");
+  cmd->callback([args] { runPlan(*args); });
+}
+
+}  // namespace ferroclimb::apps
