@@ -222,10 +222,13 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
   for (int i = 0; i < nplanes; ++i) {
     const PlaneSegment& s = seg.planes[i];
     FramePlane& f = fps[i];
-    f.n_camera = s.normal.cast<float>();
-    f.d_camera = static_cast<float>(s.d);
-    f.n_world = (R_world_camera * s.normal).normalized();
-    f.d_world = s.d - f.n_world.dot(t_world_camera);
+    // Normals face the sensor (d > 0 for the plane n·p + d = 0 seen from the origin); a
+    // segmenter that says otherwise is corrected here rather than trusted.
+    const double side = s.d < 0.0 ? -1.0 : 1.0;
+    f.n_camera = (side * s.normal).cast<float>();
+    f.d_camera = static_cast<float>(side * s.d);
+    f.n_world = (R_world_camera * (side * s.normal)).normalized();
+    f.d_world = side * s.d - f.n_world.dot(t_world_camera);
     f.centroid_world = T_world_camera * s.centroid;
     f.quality =
         i < static_cast<int>(plane_quality.size()) ? static_cast<float>(plane_quality[i]) : 0.f;
@@ -236,6 +239,8 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
   const float inv_res = static_cast<float>(1.0 / res);
   const float res_f = static_cast<float>(res);
   const float max_range = static_cast<float>(cfg.max_range_m);
+  const float label_tol_a = static_cast<float>(cfg.label_tolerance_m);
+  const float label_tol_b = static_cast<float>(cfg.label_tolerance_per_m2);
   const float max_range_unlabelled =
       static_cast<float>(std::min(cfg.max_range_m, cfg.max_range_unlabelled_m));
   const Eigen::Matrix3f R = R_world_camera.cast<float>();
@@ -272,20 +277,24 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
     const pcl::PointXYZ& pt = cloud.points[i];
     if (!(pt.z > 0.f) || !std::isfinite(pt.x) || !std::isfinite(pt.y) || !std::isfinite(pt.z))
       return;
-    const int label = has_labels ? seg.labels[i] : -1;
+    int label = has_labels ? seg.labels[i] : -1;
     Eigen::Vector3f p(pt.x, pt.y, pt.z);
     if (label >= 0) {
       if (label >= nplanes)
         throw std::invalid_argument("SurfaceMap::integrate: label " + std::to_string(label) +
                                     " but only " + std::to_string(nplanes) + " planes");
-      if (cfg.snap_to_planes) {
-        // Along the pixel ray onto the plane: the pixel stays where it is in the image.
-        const FramePlane& f = fps[label];
-        const float dn = f.n_camera.dot(p);
-        if (std::abs(dn) > 1e-6f) {
-          const float s = -f.d_camera / dn;
-          if (s > 0.8f && s < 1.25f) p *= s;
-        }
+      // Along the pixel ray onto the plane (the pixel stays where it is in the image), if the
+      // plane passes within the sensor's noise of the pixel; a pixel farther from its plane than
+      // that (a plane straddling a step, a wrong label) is treated as on no plane.
+      const FramePlane& f = fps[label];
+      const float dn = f.n_camera.dot(p);
+      const float z = p.z();
+      const float tolerance = label_tol_a + label_tol_b * z * z;
+      const float s = std::abs(dn) > 1e-6f ? -f.d_camera / dn : 0.f;
+      if (!(std::abs(s - 1.f) * p.norm() <= tolerance)) {
+        label = -1;
+      } else if (cfg.snap_to_planes) {
+        p *= s;
       }
     }
     if (p.z() > (label >= 0 ? max_range : max_range_unlabelled)) return;

@@ -100,11 +100,11 @@ class Reader {
 };
 
 void writeConfig(Writer& w, const SurfaceMapConfig& c) {
-  for (double v :
-       {c.resolution_m, c.prob_hit, c.prob_miss, c.occupancy_threshold, c.clamp_min, c.clamp_max,
-        c.max_range_m, c.max_range_unlabelled_m, c.min_plane_fraction, c.unlabelled_quality,
-        c.carve_margin_m, c.carve_min_cell_m, c.carve_max_cell_m, c.carve_fine_depth_m,
-        c.plane_normal_tolerance_deg, c.plane_offset_tolerance_m, c.plane_gap_m})
+  for (double v : {c.resolution_m, c.prob_hit, c.prob_miss, c.occupancy_threshold, c.clamp_min,
+                   c.clamp_max, c.max_range_m, c.max_range_unlabelled_m, c.label_tolerance_m,
+                   c.label_tolerance_per_m2, c.min_plane_fraction, c.unlabelled_quality,
+                   c.carve_margin_m, c.carve_min_cell_m, c.carve_max_cell_m, c.carve_fine_depth_m,
+                   c.plane_normal_tolerance_deg, c.plane_offset_tolerance_m, c.plane_gap_m})
     w.put<double>(v);
   w.put<int32_t>(c.pixel_stride);
   w.put<int32_t>(c.min_points_per_voxel);
@@ -124,6 +124,8 @@ SurfaceMapConfig readConfig(Reader& r) {
                       &c.clamp_max,
                       &c.max_range_m,
                       &c.max_range_unlabelled_m,
+                      &c.label_tolerance_m,
+                      &c.label_tolerance_per_m2,
                       &c.min_plane_fraction,
                       &c.unlabelled_quality,
                       &c.carve_margin_m,

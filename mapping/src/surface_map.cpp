@@ -52,6 +52,8 @@ void validateConfig(const SurfaceMapConfig& c) {
     bad("clamp_max", "must be in (occupancy_threshold, 1)");
   if (!(c.max_range_m > 0.0)) bad("max_range_m", "must be positive");
   if (!(c.max_range_unlabelled_m > 0.0)) bad("max_range_unlabelled_m", "must be positive");
+  if (!(c.label_tolerance_m >= 0.0)) bad("label_tolerance_m", "must not be negative");
+  if (!(c.label_tolerance_per_m2 >= 0.0)) bad("label_tolerance_per_m2", "must not be negative");
   if (c.pixel_stride < 0) bad("pixel_stride", "must be 0 (adaptive) or positive");
   if (c.min_points_per_voxel < 1) bad("min_points_per_voxel", "must be at least 1");
   if (!(c.min_plane_fraction > 0.0 && c.min_plane_fraction <= 1.0))

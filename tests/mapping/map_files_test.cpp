@@ -120,6 +120,63 @@ TEST_F(MapFiles, SaveAndLoadKeepEveryAttribute) {
   EXPECT_EQ(map.planes().back().n_world, reloaded.planes().back().n_world);
 }
 
+TEST_F(MapFiles, EveryConfigurationKeyRoundTrips) {
+  // Every key away from its default, so that a field written or read out of order shows.
+  SurfaceMapConfig c;
+  c.resolution_m = 0.03;
+  c.prob_hit = 0.71;
+  c.prob_miss = 0.41;
+  c.occupancy_threshold = 0.52;
+  c.clamp_min = 0.13;
+  c.clamp_max = 0.96;
+  c.max_range_m = 2.9;
+  c.max_range_unlabelled_m = 1.9;
+  c.label_tolerance_m = 0.006;
+  c.label_tolerance_per_m2 = 0.013;
+  c.pixel_stride = 2;
+  c.min_points_per_voxel = 3;
+  c.snap_to_planes = false;
+  c.min_plane_fraction = 0.55;
+  c.min_points_for_local_normal = 7;
+  c.unlabelled_quality = 0.05;
+  c.carve_free_space = false;
+  c.carve_margin_m = 0.011;
+  c.carve_min_cell_m = 0.05;
+  c.carve_max_cell_m = 0.6;
+  c.carve_fine_depth_m = 1.1;
+  c.plane_normal_tolerance_deg = 4.5;
+  c.plane_offset_tolerance_m = 0.025;
+  c.plane_gap_m = 0.12;
+  c.unknown_space = UnknownSpace::kFree;
+  SurfaceMap(c).save((dir_ / "config.ot").string());
+  const SurfaceMapConfig r = SurfaceMap::load((dir_ / "config.ot").string()).config();
+  EXPECT_EQ(r.resolution_m, c.resolution_m);
+  EXPECT_EQ(r.prob_hit, c.prob_hit);
+  EXPECT_EQ(r.prob_miss, c.prob_miss);
+  EXPECT_EQ(r.occupancy_threshold, c.occupancy_threshold);
+  EXPECT_EQ(r.clamp_min, c.clamp_min);
+  EXPECT_EQ(r.clamp_max, c.clamp_max);
+  EXPECT_EQ(r.max_range_m, c.max_range_m);
+  EXPECT_EQ(r.max_range_unlabelled_m, c.max_range_unlabelled_m);
+  EXPECT_EQ(r.label_tolerance_m, c.label_tolerance_m);
+  EXPECT_EQ(r.label_tolerance_per_m2, c.label_tolerance_per_m2);
+  EXPECT_EQ(r.pixel_stride, c.pixel_stride);
+  EXPECT_EQ(r.min_points_per_voxel, c.min_points_per_voxel);
+  EXPECT_EQ(r.snap_to_planes, c.snap_to_planes);
+  EXPECT_EQ(r.min_plane_fraction, c.min_plane_fraction);
+  EXPECT_EQ(r.min_points_for_local_normal, c.min_points_for_local_normal);
+  EXPECT_EQ(r.unlabelled_quality, c.unlabelled_quality);
+  EXPECT_EQ(r.carve_free_space, c.carve_free_space);
+  EXPECT_EQ(r.carve_margin_m, c.carve_margin_m);
+  EXPECT_EQ(r.carve_min_cell_m, c.carve_min_cell_m);
+  EXPECT_EQ(r.carve_max_cell_m, c.carve_max_cell_m);
+  EXPECT_EQ(r.carve_fine_depth_m, c.carve_fine_depth_m);
+  EXPECT_EQ(r.plane_normal_tolerance_deg, c.plane_normal_tolerance_deg);
+  EXPECT_EQ(r.plane_offset_tolerance_m, c.plane_offset_tolerance_m);
+  EXPECT_EQ(r.plane_gap_m, c.plane_gap_m);
+  EXPECT_EQ(r.unknown_space, c.unknown_space);
+}
+
 TEST_F(MapFiles, SceneMapsRoundTripToo) {
   const SurfaceMap map = SurfaceMap::fromScene(mesh_, test::robot().adhesion(), 0.04);
   map.save((dir_ / "scene.ot").string());

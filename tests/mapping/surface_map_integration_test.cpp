@@ -333,6 +333,40 @@ TEST_F(WallToCeiling, AdaptivePixelStrideKeepsEveryVoxelOfANearSurface) {
   EXPECT_EQ(full.statistics().free_leaves, adaptive.statistics().free_leaves);
 }
 
+TEST_F(WallToCeiling, PixelsFarFromTheirPlaneAreNotSnappedOntoIt) {
+  // The wall's plane given 8 cm off (a segmenter's bad fit), the ceiling's with its normal
+  // flipped away from the sensor: neither may move surfaces or turn normals into the steel.
+  const auto T = cornerViews()[2];
+  const auto f = renderFrame(mesh_, T, cam_);
+  std::vector<int> faces;
+  PlaneSegmentation seg = truthSegmentation(f, mesh_, &faces);
+  for (size_t i = 0; i < faces.size(); ++i) {
+    if (faces[i] == wall_face_) seg.planes[i].d += 0.08;
+    if (faces[i] == ceiling_face_) {
+      seg.planes[i].normal = -seg.planes[i].normal;
+      seg.planes[i].d = -seg.planes[i].d;
+    }
+  }
+  SurfaceMap map;
+  map.integrate(f.cloud, T, seg, qualities(faces), cam_);
+  int wall = 0, ceiling = 0;
+  for (const SurfaceVoxel& v : map.allSurfaceVoxels()) {
+    ASSERT_LT(mesh_.distance(v.center_world), map.resolution());
+    const SurfacePoint sp = mesh_.closestPoint(v.surface_point_world);
+    const int face = mesh_.faceId(sp.solid, sp.face);
+    if (face == wall_face_ && v.surface_point_world.z() < 2.4) {
+      ++wall;
+      EXPECT_EQ(v.plane_id, -1) << "its pixels are not on the plane they were given";
+    }
+    if (face == ceiling_face_ && v.plane_id >= 0) {
+      ++ceiling;
+      EXPECT_LT(v.n_world.z(), -0.99) << "the normal faces the camera below the ceiling";
+    }
+  }
+  EXPECT_GT(wall, 500);
+  EXPECT_GT(ceiling, 500);
+}
+
 TEST(SurfaceMapIntegration, EmptyAndAllNanFramesAreHandled) {
   SurfaceMap map;
   const Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

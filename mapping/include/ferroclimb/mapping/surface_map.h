@@ -75,6 +75,10 @@ struct SurfaceMapConfig {
   int min_points_per_voxel = 2;
   /// Snap plane-labelled points onto their plane along the pixel ray before voxelising.
   bool snap_to_planes = true;
+  /// A labelled pixel farther from its plane (along its ray) than label_tolerance_m +
+  /// label_tolerance_per_m2 · z² (about 3 σ of a D435 plus 5 mm) is treated as on no plane.
+  double label_tolerance_m = 0.005;
+  double label_tolerance_per_m2 = 0.012;
   /// A voxel takes the plane of the majority of its points when they are at least this fraction.
   double min_plane_fraction = 0.5;
   /// Voxels no plane claims get their normal from a local fit when they hold this many points.
