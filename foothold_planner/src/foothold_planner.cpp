@@ -236,7 +236,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
   static std::once_flag seeded;
   std::call_once(seeded, [&] {
     ompl::RNG::setSeed(cfg.seed);
-    ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
+    ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);  // the crawl re-checks every pose
   });
 
   const double r = cfg.heading_radius_m;

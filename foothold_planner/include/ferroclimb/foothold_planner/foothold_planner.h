@@ -16,16 +16,19 @@
 //    ankle tilt within its limit. Validity is a function of the state alone, so motion checks are
 //    symmetric (RRTConnect checks its goal tree's edges backwards). The planner (RRTConnect, RRT*,
 //    PRM*, BIT*) is a configuration choice; success means haveExactSolutionPath().
-// 2. Footholds along the path. The path is simplified, interpolated every path_step_m and turned
-//    into body poses. A greedy crawl then walks it: for each leg in crawl order (LH, LF, RH, RF,
-//    starting after the leg that moved last) it shifts the body as far along the path as the four
-//    feet allow (reach, limits, tilt, leg and body collision, four-foot force feasibility over the
-//    straight shift) with the three feet other than that leg still holding the robot, then picks
-//    the surface voxel nearest to where that leg's nominal foot will be half a stride ahead that is
-//    reachable, within the tilt limit, adhesive, whose swing is collision-free and reachable, and
-//    with which the new stance holds. The first leg that makes progress steps. Rejected candidates
-//    are kept with the reason (for pictures). When the crawl cannot go on, a new body path is
-//    planned (another sample), up to max_body_paths times or the time budget.
+// 2. Footholds along the path. The path is simplified, resampled every path_step_m and turned
+//    into body poses. A depth-first crawl then walks it: at each stance the legs are tried in crawl
+//    order (LH, LF, RH, RF, starting after the leg that moved last); for a leg the body first
+//    shifts as far along the path as the four feet allow (reach, limits, tilt, leg and body
+//    collision, four-foot force feasibility over the straight shift) with the other three feet
+//    still holding the robot, then candidate footholds (map surface voxels around the leg's nominal
+//    foot landing_lookahead_m further on) are ranked by distance to it; one is taken if it is
+//    adhesive, reachable within the tilt limit, lives longer than the current foot (the body can
+//    go further along the path with it reachable), its swing is free and reachable and the new
+//    stance holds. search_branching such footholds per leg are kept as alternatives to backtrack
+//    to (max_search_expansions stances per path). Rejected candidates are kept with the reason
+//    (for pictures). When no sequence is found, another body path is planned, up to
+//    max_body_paths times or the time budget.
 // 3. Checks. Every stance and shift: IK within limits for all four legs, ankle tilt, leg segments
 //    and body box free in the map, static force feasibility (static_stability.h). Every swing:
 //    swing path free and reachable from the swing pose. An independent checker (plan_checker.h)
