@@ -29,7 +29,7 @@ struct PlanArgs {
   std::string image;
   std::string check;
   std::string robot;
-  std::string planner = "rrtconnect";
+  std::string planner = "bitstar";
   double time_budget_s = 10.0;
   double payload_kg = 0.0;
   double safety_factor = 2.0;

@@ -50,9 +50,9 @@ namespace ferroclimb {
 
 struct FootholdPlannerConfig {
   /// rrtconnect | rrtstar | prmstar | bitstar
-  std::string planner = "rrtconnect";
+  std::string planner = "bitstar";
   double time_budget_s = 10.0;    ///< whole plan: body paths and footholds
-  double body_path_time_s = 3.0;  ///< per body path attempt (optimising planners use it all)
+  double body_path_time_s = 0.5;  ///< per body path attempt (optimising planners use it all)
   int max_body_paths = 8;
   unsigned int seed = 1;          ///< OMPL's random seed (plans are reproducible)
   double heading_radius_m = 0.3;  ///< metres per radian of heading in the state metric
