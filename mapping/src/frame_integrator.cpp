@@ -167,7 +167,8 @@ const CameraInfo* FrameIntegrator::intrinsicsFor(const Cloud& cloud) {
       const auto& p = cloud.points[i];
       if (!(p.z > 0.f) || !std::isfinite(p.x) || !std::isfinite(p.y)) continue;
       const double u = c.fx * p.x / p.z + c.cx, v = c.fy * p.y / p.z + c.cy;
-      if (std::abs(u - double(i % w)) > 0.5 || std::abs(v - double(i / w)) > 0.5) return false;
+      const size_t row = i / w, col = i % w;  // the pixel the point belongs to
+      if (std::abs(u - double(col)) > 0.5 || std::abs(v - double(row)) > 0.5) return false;
       ++checked;
     }
     return checked > 0;
@@ -526,7 +527,7 @@ IntegrationStats FrameIntegrator::integrate(MapState& map, const Cloud& cloud,
             a.uxz * inv, a.uyz * inv, a.uzz * inv;
         cov -= mean * mean.transpose();
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> solver(cov);
-        const Eigen::Vector3f ev = solver.eigenvalues();
+        const Eigen::Vector3f& ev = solver.eigenvalues();
         // Only a flat spread of points defines a normal (not a line, not a blob).
         if (ev(1) > 0.f && ev(0) < 0.25f * ev(1)) {
           Eigen::Vector3f n = solver.eigenvectors().col(0);

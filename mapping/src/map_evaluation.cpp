@@ -67,7 +67,8 @@ SurfaceAccuracy evaluateSurfaceAccuracy(const std::vector<SurfaceVoxel>& voxels,
   if (!errors.empty()) {
     std::sort(errors.begin(), errors.end());
     auto quantile = [&](double q) {
-      return errors[std::min(errors.size() - 1, size_t(q * double(errors.size() - 1) + 0.5))];
+      return errors[std::min(errors.size() - 1,
+                             size_t(std::lround(q * double(errors.size() - 1))))];
     };
     acc.normal_error_median_deg = quantile(0.5);
     acc.normal_error_p95_deg = quantile(0.95);

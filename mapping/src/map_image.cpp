@@ -153,6 +153,7 @@ void writeMapImage(const SurfaceMap& map, const std::string& path, const MapImag
       res, stats.frames, track.empty() ? "" : "; line: camera path (dot = first frame)");
   cv::putText(image, line, {10, y0 + 16}, font, 0.5, cv::Scalar(20, 20, 20), 1, cv::LINE_AA);
   std::vector<std::pair<int, int>> largest;
+  largest.reserve(plane_voxels.size());
   for (const auto& [id, count] : plane_voxels) largest.emplace_back(count, id);
   std::sort(largest.rbegin(), largest.rend());
   int x = 10, y = y0 + 40;

@@ -106,6 +106,7 @@ std::vector<SurfacePatch> SurfaceMap::extractPatches(const PatchExtractionOption
       std::vector<cv::Point> simple;
       cv::approxPolyDP(contour, simple, options.simplify_voxels * kPixelsPerVoxel, true);
       std::vector<Eigen::Vector2d> poly;
+      poly.reserve(simple.size());
       for (const cv::Point& px : simple) poly.push_back(toWorld(px));
       if ((signedArea(poly) > 0.0) != ccw) std::reverse(poly.begin(), poly.end());
       return poly;
