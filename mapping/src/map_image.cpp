@@ -52,42 +52,71 @@ void writeMapImage(const SurfaceMap& map, const std::string& path, const MapImag
   const double res = map.resolution();
 
   Eigen::AlignedBox3d bounds;
-  Eigen::Vector3d n_sum = Eigen::Vector3d::Zero();
-  for (const SurfaceVoxel& v : voxels) {
-    bounds.extend(v.center_world);
-    n_sum += v.n_world;
-  }
+  for (const SurfaceVoxel& v : voxels) bounds.extend(v.center_world);
   for (const Eigen::Isometry3d& T : map.trajectory()) bounds.extend(T.translation());
 
-  View view;
   const double fov = 50.0 * M_PI / 180.0;
-  view.f = 0.5 * std::min(W, H) / std::tan(0.5 * fov);
-  view.cx = 0.5 * W;
-  view.cy = 0.5 * H;
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-  if (!bounds.isEmpty()) {
-    Eigen::Vector3d dir;
-    if (options.view_direction_world && options.view_direction_world->norm() > 1e-9) {
-      dir = options.view_direction_world->normalized();
-    } else {
-      // From the free side of the surfaces, turned 30° about the vertical and raised 25° so that
-      // surfaces seen edge-on along the mean normal show too.
-      dir = n_sum.norm() > 1e-6 * voxels.size() ? n_sum.normalized()
-                                                : Eigen::Vector3d(-1, -1, 1).normalized();
-      const double az = std::atan2(dir.y(), dir.x()) + 30.0 * M_PI / 180.0;
-      const double el =
-          std::clamp(std::asin(std::clamp(dir.z(), -1.0, 1.0)) + 25.0 * M_PI / 180.0, -1.2, 1.2);
-      dir = Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-    }
+  // A view of the whole map from direction `dir` (centre to eye), `w` × `h` pixels.
+  auto makeView = [&](const Eigen::Vector3d& dir, int w, int h) {
+    View v;
+    v.f = 0.5 * std::min(w, h) / std::tan(0.5 * fov);
+    v.cx = 0.5 * w;
+    v.cy = 0.5 * h;
+    if (bounds.isEmpty()) return v;
     const Eigen::Vector3d centre = bounds.center();
     const double radius = std::max(0.5 * bounds.diagonal().norm(), 0.1);
-    view.eye = centre + dir * (radius / std::sin(0.5 * fov) * 1.05);
-    view.z = (centre - view.eye).normalized();
-    Eigen::Vector3d right = view.z.cross(up);
-    if (right.norm() < 1e-6) right = view.z.unitOrthogonal();
-    view.x = right.normalized();
-    view.y = view.z.cross(view.x);
+    v.eye = centre + dir * (radius / std::sin(0.5 * fov) * 1.05);
+    v.z = (centre - v.eye).normalized();
+    Eigen::Vector3d right_axis = v.z.cross(up);
+    if (right_axis.norm() < 1e-6) right_axis = v.z.unitOrthogonal();
+    v.x = right_axis.normalized();
+    v.y = v.z.cross(v.x);
+    return v;
+  };
+  Eigen::Vector3d dir = Eigen::Vector3d(-1, -1, 1).normalized();
+  if (options.view_direction_world && options.view_direction_world->norm() > 1e-9) {
+    dir = options.view_direction_world->normalized();
+  } else if (!voxels.empty()) {
+    // Of 26 directions around the map (slightly raised), the one whose small z-buffered render
+    // shows most surface from its free side (occlusion included: a ceiling seen from above hides
+    // the room); views from above preferred where views are alike.
+    constexpr int kW = 96, kH = 72;
+    double best = -1.0;
+    std::vector<float> zb(kW * kH);
+    std::vector<float> facing(kW * kH);
+    for (int x = -1; x <= 1; ++x)
+      for (int y = -1; y <= 1; ++y)
+        for (int z = -1; z <= 1; ++z) {
+          if (x == 0 && y == 0 && z == 0) continue;
+          const Eigen::Vector3d d = Eigen::Vector3d(x, y, z + 0.15).normalized();
+          const View v = makeView(d, kW, kH);
+          std::fill(zb.begin(), zb.end(), std::numeric_limits<float>::infinity());
+          std::fill(facing.begin(), facing.end(), 0.f);
+          for (const SurfaceVoxel& s : voxels) {
+            double u, w, depth;
+            if (!v.project(s.center_world, u, w, depth)) continue;
+            const int iu = int(u), iv = int(w);
+            if (iu < 0 || iv < 0 || iu >= kW || iv >= kH) continue;
+            const size_t k = size_t(iv) * kW + iu;
+            if (depth >= zb[k]) continue;
+            zb[k] = float(depth);
+            // Only surfaces facing into the map count: of a plate's two faces, the inner one.
+            const bool inward = s.n_world.dot(bounds.center() - s.center_world) > 0.0;
+            facing[k] =
+                inward ? float(std::max(0.0, s.n_world.dot((v.eye - s.center_world).normalized())))
+                       : 0.f;
+          }
+          double score = 0.0;
+          for (float f : facing) score += f;
+          score *= 1.0 + 0.2 * d.z();
+          if (score > best + 1e-9) {
+            best = score;
+            dir = d;
+          }
+        }
   }
+  const View view = makeView(dir, W, H);
 
   // Both panels share one z-buffer pass: each voxel a square of its projected size.
   cv::Mat zbuf(H, W, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));

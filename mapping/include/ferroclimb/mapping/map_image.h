@@ -13,8 +13,8 @@ namespace ferroclimb {
 struct MapImageOptions {
   int panel_width = 800;   ///< pixels per view; the image holds two views side by side
   int panel_height = 600;  ///< pixels, plus the legend below
-  /// Direction from the map's centre to the eye (world). Default: toward the mean camera position
-  /// of the integrated frames, or along the mean surface normal for a scene map, raised 25°.
+  /// Direction from the map's centre to the eye (world). Default: of 26 directions around the map,
+  /// the one that sees the most area of the surfaces facing into the map from their free side.
   std::optional<Eigen::Vector3d> view_direction_world;
   std::string title;  ///< first line of the legend (e.g. the dataset's name)
 };
