@@ -1,5 +1,8 @@
 #include "ferroclimb/datasets/scene.h"
 
+#include <algorithm>
+#include <filesystem>
+
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -244,6 +247,25 @@ Scene parseScene(const std::string& yaml_text, const std::string& source) {
   } catch (const YAML::Exception& e) {
     throw InputError(source + ": malformed scene: " + e.what());
   }
+}
+
+std::vector<std::string> listSceneFiles(const std::string& folder) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    const std::string name = entry.path().filename().string();
+    const std::string expected = ".expected.yaml";
+    if (entry.path().extension() != ".yaml") continue;
+    if (name.size() >= expected.size() &&
+        name.compare(name.size() - expected.size(), expected.size(), expected) == 0) {
+      continue;
+    }
+    out.push_back(entry.path().string());
+  }
+  if (ec) throw InputError(folder + ": cannot list scene files (" + ec.message() + ")");
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace ferroclimb

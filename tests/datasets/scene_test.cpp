@@ -31,10 +31,7 @@ fs::path scenesDir() { return fs::path(FERROCLIMB_SOURCE_DIR) / "datasets" / "sc
 
 std::vector<fs::path> storedScenePaths() {
   std::vector<fs::path> paths;
-  for (const auto& entry : fs::directory_iterator(scenesDir())) {
-    if (entry.path().extension() == ".yaml") paths.push_back(entry.path());
-  }
-  std::sort(paths.begin(), paths.end());
+  for (const auto& file : listSceneFiles(scenesDir().string())) paths.push_back(file);
   return paths;
 }
 

@@ -78,11 +78,9 @@ const Condition* conditionAt(const Solid& s, const Eigen::Vector3d& p, double ma
 TEST(SurfaceMapFromScene, CoversEverySteelFaceOfEveryStoredSceneWithItsNormalIdAndQuality) {
   const AdhesionModel& adhesion = test::robot().adhesion();
   int scenes = 0;
-  for (const auto& entry :
-       std::filesystem::directory_iterator(FERROCLIMB_SOURCE_DIR "/datasets/scenes")) {
-    if (entry.path().extension() != ".yaml") continue;
+  for (const auto& file : listSceneFiles(FERROCLIMB_SOURCE_DIR "/datasets/scenes")) {
     ++scenes;
-    const SceneMesh mesh(loadScene(entry.path().string()));
+    const SceneMesh mesh(loadScene(file));
     const Scene& scene = mesh.scene();
     const double res = 0.04;  // all scenes; the 2 cm default is tested below
     const SurfaceMap map = SurfaceMap::fromScene(mesh, adhesion, res);

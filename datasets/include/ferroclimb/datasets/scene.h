@@ -76,4 +76,8 @@ Scene loadScene(const std::string& path);
 /// The same from text; `source` names it in messages.
 Scene parseScene(const std::string& yaml_text, const std::string& source);
 
+/// The scene files of a folder, sorted: every `*.yaml` except the `*.expected.yaml` companions that
+/// hold a scene's expected planning outcomes.
+std::vector<std::string> listSceneFiles(const std::string& folder);
+
 }  // namespace ferroclimb
