@@ -139,7 +139,7 @@ StanceEvaluation MapWorld::evaluateStance(const PlanStance& stance,
       stability.evaluate(stance.T_world_base, ev.q, contacts, support, gravity_world);
   ev.stability_margin = f.stability_margin;
   ev.adhesion_margin = f.adhesion_margin;
-  if (!f.feasible) {
+  if (!f.feasible || f.stability_margin < config_.min_stability_margin) {
     ev.failure = RejectReason::kForce;
     ev.reason = "no static force distribution (" + toString(f.failure) + ", margin " +
                 std::to_string(f.stability_margin) + ")";

@@ -103,7 +103,9 @@ class ConcaveCorner
 
 TEST_P(ConcaveCorner, IsCrossedWithACheckedPlanThatEndsWithAllFeetOnTheNewSurface) {
   const auto& [scene, n_from, n_to] = GetParam();
-  const Outcome o = planAndCheck(scene, "");
+  FootholdPlannerConfig config;
+  config.time_budget_s = 30.0;  // some seeds need several body paths (docs/PLANNER.md)
+  const Outcome o = planAndCheck(scene, "", config);
   ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
   EXPECT_TRUE(o.check.ok) << o.check.summary();
   EXPECT_EQ(feetOnNormal(o.result.plan.stances.front(), n_from), 4);

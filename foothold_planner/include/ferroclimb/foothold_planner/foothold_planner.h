@@ -84,6 +84,9 @@ struct FootholdPlannerConfig {
   int max_search_expansions = 150;
   /// Goal: body within the goal's tolerance and its z axis within this angle of the goal normal.
   double goal_normal_tolerance_deg = 20.0;
+  /// Stances with a smaller stability margin (static_stability.h) are refused: feasible is not
+  /// enough to plan on.
+  double min_stability_margin = 0.05;
   StaticStabilityConfig stability;
 };
 

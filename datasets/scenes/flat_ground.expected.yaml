@@ -1,0 +1,7 @@
+# Expected outcomes of the foothold planner on this scene, planned on the map of its true surfaces with the default
+# configuration (tests/foothold_planner/regression_test.cpp, ctest -L regression). steps: inclusive range; margins:
+# lower bounds (docs/PLANNER.md defines them). Every found plan must also pass the independent checker.
+format: 1
+plans:
+  - {goal: near, status: found, steps: [20, 34], min_stability_margin: 0.5, min_adhesion_margin: 0.5}
+  - {goal: far_end, status: found, steps: [110, 180], min_stability_margin: 0.5, min_adhesion_margin: 0.5}
