@@ -1,24 +1,31 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# ferroclimb_add_tests(PART LIBS ...): one GoogleTest executable per part, built from tests/PART/*_test.cpp, every test
-# registered with ctest under the label `unit` (tests whose name starts with Regression get `regression`).
-function(ferroclimb_add_tests part)
-  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/*_test.cpp)
-  if(NOT sources)
-    return()
-  endif()
-  set(name test_${part})
-  add_executable(${name} ${sources})
+# ferroclimb_add_tests(PART LIBS ...): GoogleTest executables built from tests/PART: test_PART from *_test.cpp, its
+# tests labelled `unit`, and test_PART_regression from *regression_test.cpp (outcomes on the stored scenes), labelled
+# `regression` (`ctest -L regression` runs only those).
+function(ferroclimb_add_test_executable name label)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE FERROCLIMB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     FERROCLIMB_BINARY_DIR="${CMAKE_BINARY_DIR}" FERROCLIMB_PROGRAM="$<TARGET_FILE:ferroclimb>")
-  if(part STREQUAL "apps")
-    add_dependencies(${name} ferroclimb)  # these tests run the program
+  add_dependencies(${name} ferroclimb)  # some tests run the program
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 120)
+endfunction()
+
+function(ferroclimb_add_tests part)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/*_test.cpp)
+  file(GLOB regression CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/*regression_test.cpp)
+  if(regression)
+    list(REMOVE_ITEM sources ${regression})
+    ferroclimb_add_test_executable(test_${part}_regression regression SOURCES ${regression} LIBS ${ARG_LIBS})
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 120)
+  if(sources)
+    ferroclimb_add_test_executable(test_${part} unit SOURCES ${sources} LIBS ${ARG_LIBS})
+  endif()
 endfunction()
 
 ferroclimb_add_tests(core LIBS ferroclimb::core)

@@ -30,7 +30,10 @@ class ProgramTest : public testing::Test {
  protected:
   void SetUp() override {
     const auto* info = testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::path(testing::TempDir()) / (std::string("ferroclimb_cli_") + info->name());
+    // Suite and test name: tests of different suites may share a name and run in parallel under
+    // ctest -j.
+    dir_ = fs::path(testing::TempDir()) /
+           (std::string("ferroclimb_cli_") + info->test_suite_name() + "_" + info->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
