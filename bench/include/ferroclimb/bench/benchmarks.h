@@ -11,9 +11,9 @@ namespace ferroclimb::bench {
 /// same simulated posed frames (frames per second, ratio, surface coverage, normal error).
 int runMappingBench(const std::vector<std::string>& args);
 
-/// `ferroclimb bench perception`: our plane segmentation against PCL's OrganizedMultiPlaneSegmentation with
-/// integral-image normals on the same real and simulated frames: time per frame, ratio, and accuracy against the
-/// simulated frames' ground truth.
+/// `ferroclimb bench perception`: our plane segmentation against PCL's
+/// OrganizedMultiPlaneSegmentation with integral-image normals on the same real and simulated
+/// frames: time per frame, ratio, and accuracy against the simulated frames' ground truth.
 int runPerceptionBench(const std::vector<std::string>& args);
 
 }  // namespace ferroclimb::bench
