@@ -296,7 +296,7 @@ void SequenceWriter::commit() {
       throw RunError(target +
                      ": appeared meanwhile and is not a sequence folder; not overwriting it");
     }
-    // Two renames: the old sequence moves aside (onto an empty placeholder), the new one takes its
+    // Two renames: the old sequence moves aside (onto an empty stand-in), the new one takes its
     // name.
     const std::string old = makeUniqueDir(target + ".old");
     fs::rename(target, old, ec);

@@ -6,9 +6,11 @@
 #include "ferroclimb/datasets/sequence.h"
 
 #include <gtest/gtest.h>
+
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/io/png_io.h>
+#include "common/temp_dir.h"
 
 #include <cmath>
 #include <cstdlib>
@@ -27,23 +29,7 @@ namespace {
 namespace fs = std::filesystem;
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-/// A fresh folder per test, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::path(testing::TempDir()) /
-            (std::string("ferroclimb_") + info->test_suite_name() + "_" + info->name());
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using ferroclimb::test::TempDir;
 
 CameraInfo smallCamera() {
   CameraInfo camera;

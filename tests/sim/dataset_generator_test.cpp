@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/temp_dir.h"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -16,22 +18,7 @@ namespace fs = std::filesystem;
 
 const std::string kSource = FERROCLIMB_SOURCE_DIR;
 
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::path(testing::TempDir()) /
-            (std::string("ferroclimb_") + info->test_suite_name() + "_" + info->name());
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using ferroclimb::test::TempDir;
 
 DepthCamera d435() { return DepthCamera::load(kSource + "/config/d435.yaml"); }
 
