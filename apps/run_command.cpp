@@ -127,7 +127,7 @@ void runPipeline(const RunArgs& args) {
   std::map<std::string, std::vector<std::pair<int, double>>> plot;
   std::vector<SegmentationScore> scores;
   int integrated = 0;
-  std::optional<size_t> first_ok, last_ok;
+  std::optional<size_t> first_ok;
   const auto t_run = Clock::now();
   for (size_t i = 0; i < sequence.size(); ++i) {
     std::cerr << "\rrun: frame " << (i + 1) << "/" << sequence.size() << "  " << integrated
@@ -194,7 +194,6 @@ void runPipeline(const RunArgs& args) {
         writeSegmentationImage(perception.segmentation, *frame.cloud_camera,
                                folder.file("frame_first.png"));
       }
-      last_ok = i;
       if (i + 1 == sequence.size() && i != *first_ok) {
         writeSegmentationImage(perception.segmentation, *frame.cloud_camera,
                                folder.file("frame_last.png"));

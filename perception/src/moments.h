@@ -45,8 +45,6 @@ struct PlaneFit {
   double d = 0.0;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double rms = 0.0;  ///< RMS distance of the points to the plane
-  /// λ_min / (λ0 + λ1 + λ2): 0 for a perfect plane, 1/3 for isotropic scatter.
-  double curvature = 0.0;
   /// √λ_mid: RMS extent of the points along the plane's narrower in-plane direction.
   double spread = 0.0;
   double n = 0.0;  ///< number of points
@@ -83,8 +81,6 @@ inline PlaneFit fitPlane(const Moments& m) {
   fit.rms = std::sqrt(std::max(0.0, lambda[0]));
   fit.spread = std::sqrt(std::max(0.0, lambda[1]));
   fit.n = m.n;
-  const double trace = lambda.sum();
-  fit.curvature = trace > 0.0 ? std::max(0.0, lambda[0]) / trace : 0.0;
   return fit;
 }
 

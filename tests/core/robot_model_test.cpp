@@ -53,8 +53,9 @@ TEST(RobotModel, LoadsThePublishedAndAssumedNumbers) {
   EXPECT_DOUBLE_EQ(m.adhesion().factor(Material::kSteel), 1.0);
   const Condition rust = Condition::kRust;
   EXPECT_LT(m.adhesion().factor(Material::kSteel, &rust), 1.0);
-  EXPECT_TRUE(std::filesystem::exists(m.cameraConfigPath()) ||
-              m.cameraConfigPath().find("d435.yaml") != std::string::npos);
+  // The camera file is named relative to the robot file and must be there.
+  EXPECT_EQ(std::filesystem::path(m.cameraConfigPath()).filename(), "d435.yaml");
+  EXPECT_TRUE(std::filesystem::exists(m.cameraConfigPath())) << m.cameraConfigPath();
 }
 
 TEST(RobotModel, HipsSitAtTheCornersWithDiagonalZeroYaw) {
