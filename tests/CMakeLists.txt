@@ -34,6 +34,8 @@ ferroclimb_add_tests(perception LIBS ferroclimb::perception)
 ferroclimb_add_tests(mapping LIBS ferroclimb::mapping ferroclimb_third_party_octomap opencv_core opencv_imgcodecs)
 ferroclimb_add_tests(foothold_planner LIBS ferroclimb::foothold_planner ferroclimb::datasets yaml-cpp)
 ferroclimb_add_tests(sim LIBS ferroclimb::sim ferroclimb::datasets ferroclimb::perception)
+ferroclimb_add_tests(drivers LIBS ferroclimb::drivers)
+ferroclimb_add_tests(locomotion LIBS ferroclimb::locomotion ferroclimb::datasets)
 ferroclimb_add_tests(apps LIBS ferroclimb::core nlohmann_json::nlohmann_json)
 
 # The install rule and the exported package config: a separate project builds against the installed tree.
