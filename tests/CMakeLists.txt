@@ -11,7 +11,14 @@ function(ferroclimb_add_test_executable name label)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE FERROCLIMB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     FERROCLIMB_BINARY_DIR="${CMAKE_BINARY_DIR}" FERROCLIMB_PROGRAM="$<TARGET_FILE:ferroclimb>")
-  add_dependencies(${name} ferroclimb)  # some tests run the program
+  # Tests that run the program (tests/common/program_test.h) need it built first.
+  foreach(source ${ARG_SOURCES})
+    file(STRINGS ${source} runs_program REGEX "program_test.h|FERROCLIMB_PROGRAM")
+    if(runs_program)
+      add_dependencies(${name} ferroclimb)
+      break()
+    endif()
+  endforeach()
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 120)
 endfunction()
 
