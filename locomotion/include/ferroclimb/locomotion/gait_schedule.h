@@ -1,0 +1,110 @@
+#pragma once
+// GaitSchedule: the crawl's contact schedule in time. It turns a FootholdPlan (what to do) into
+// phases (when): before each step a body shift with all four feet down, lasting at least the
+// configured four-feet time for the stance's orientation (published: 0.6 s on wall and ceiling so
+// that three feet always hold full force, 0.2 s on the ground); then the swing of one leg. It gives
+// the body and ankle references at any time (for the controller's tick and for the MPC horizon),
+// the magnet command times offset before lift-off and touchdown to absorb the EPM's switching
+// times, and it is retimed when a phase ends early or late (early/late touchdown, a lift-off held
+// back by the safety check).
+
+#include <Eigen/Geometry>
+#include <vector>
+
+#include "ferroclimb/core/foothold_plan.h"
+#include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/locomotion/trajectories.h"
+
+namespace ferroclimb {
+
+struct GaitConfig {
+  double swing_duration_s = 0.5;
+  /// All-four-feet time before a step, by the orientation of the stance surface.
+  double four_feet_ground_s = 0.2;
+  double four_feet_climbing_s = 0.6;
+  /// A stance counts as ground when its mean foot normal is within this angle of "up" (−gravity).
+  double ground_max_tilt_deg = 30.0;
+  /// Shifts last at least distance / max_body_speed and angle / max_body_rate (mean values).
+  double max_body_speed_m_s = 0.25;
+  double max_body_rate_rad_s = 0.6;
+  /// The magnet of a landing foot is commanded on this long before the planned touchdown.
+  double magnet_on_lead_s = 0.09;
+  /// The magnet of a lifting foot is commanded off this long before the planned lift-off (the EPM's
+  /// switch-off time).
+  double magnet_off_lead_s = 0.35;
+  /// Late touchdown: the ankle keeps descending along the normal at this speed for at most this
+  /// depth before the touchdown counts as missed.
+  double touchdown_search_speed_m_s = 0.05;
+  double touchdown_search_depth_m = 0.03;
+
+  /// The magnet timings of `magnet` (switch-off time as the off lead).
+  static GaitConfig forMagnet(const MagnetParams& magnet);
+};
+
+enum class PhaseType { kShift, kSwing, kFinalShift };
+
+struct GaitPhase {
+  PhaseType type = PhaseType::kShift;
+  int step = -1;  ///< plan step (the shift before it, or its swing); -1 for the final shift
+  double start_s = 0.0;
+  double end_s = 0.0;
+  /// Duration of the planned motion (body shift or swing) from start_s; a phase retimed to end
+  /// later holds the motion's end until end_s, so a retimed phase never makes the reference jump.
+  double motion_s = 0.0;
+};
+
+/// Reference of one foot at a time: stance (its foothold) or swing (on its trajectory).
+struct FootReference {
+  bool stance = true;
+  PointReference ankle_world;  ///< ankle centre (foot_length_m above the magnet face along n)
+  Eigen::Vector3d n_world =
+      Eigen::Vector3d::UnitZ();  ///< normal of the surface it stands on or aims at
+  int surface_id = -1;
+  double quality = 1.0;
+  double since_touchdown_s = 1e9;  ///< time in stance so far (∞ for the start stance)
+};
+
+class GaitSchedule {
+ public:
+  GaitSchedule(const FootholdPlan& plan, const RobotModel& robot, const GaitConfig& config,
+               const Eigen::Vector3d& gravity_world, double start_time_s);
+
+  const FootholdPlan& plan() const { return plan_; }
+  const GaitConfig& config() const { return config_; }
+  const std::vector<GaitPhase>& phases() const { return phases_; }
+  /// Index of the phase at `t_s` (the last one after the end, 0 before the start).
+  int phaseAt(double t_s) const;
+  double startTime_s() const { return phases_.front().start_s; }
+  double endTime_s() const { return phases_.back().end_s; }
+  bool finished(double t_s) const { return t_s >= endTime_s(); }
+
+  BodyReference body(double t_s) const;
+  FootReference foot(Leg leg, double t_s) const;
+  /// Whether `leg` is planned to be in stance at `t_s`.
+  bool inStance(Leg leg, double t_s) const;
+  /// Whether the stance of plan step `step` (stances[step]) is ground rather than wall or ceiling.
+  bool groundStance(int step) const;
+
+  /// Moves the end of phase `phase` to `end_s` (it must stay after the phase's start) and every
+  /// later phase with it: a late or early touchdown, a held-back lift-off.
+  void retimePhaseEnd(int phase, double end_s);
+
+  /// Planned lift-off and touchdown of plan step `step`.
+  double liftOff_s(int step) const;
+  double touchdown_s(int step) const;
+  double magnetOffTime_s(int step) const { return liftOff_s(step) - config_.magnet_off_lead_s; }
+  double magnetOnTime_s(int step) const { return touchdown_s(step) - config_.magnet_on_lead_s; }
+
+ private:
+  int swingPhase(int step) const { return 2 * step + 1; }
+  const PlanStance& stanceAt(int phase) const;
+
+  FootholdPlan plan_;
+  GaitConfig config_;
+  double foot_length_m_ = 0.06;
+  Eigen::Vector3d up_world_ = Eigen::Vector3d::UnitZ();
+  std::vector<GaitPhase> phases_;
+  std::vector<SwingTrajectory> swings_;  ///< per step
+};
+
+}  // namespace ferroclimb

@@ -1,0 +1,174 @@
+#include "ferroclimb/locomotion/gait_schedule.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "ferroclimb/core/errors.h"
+
+namespace ferroclimb {
+namespace {
+
+Eigen::Vector3d ankleOf(const Foothold& foothold, double foot_length_m) {
+  return foothold.p_world + foot_length_m * foothold.n_world.normalized();
+}
+
+double rotationAngle(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(Eigen::Quaterniond(a.linear()).conjugate() *
+                           Eigen::Quaterniond(b.linear()))
+      .angle();
+}
+
+}  // namespace
+
+GaitConfig GaitConfig::forMagnet(const MagnetParams& magnet) {
+  GaitConfig config;
+  config.magnet_off_lead_s = magnet.switch_off_s;
+  config.magnet_on_lead_s = 0.5 * magnet.switch_on_s;
+  return config;
+}
+
+GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
+                           const GaitConfig& config, const Eigen::Vector3d& gravity_world,
+                           double start_time_s)
+    : plan_(plan),
+      config_(config),
+      foot_length_m_(robot.legGeometry().foot_length_m),
+      up_world_(-gravity_world.normalized()) {
+  const std::string inconsistent = plan_.consistencyError();
+  if (!inconsistent.empty()) throw InputError("foothold plan: " + inconsistent);
+  if (config_.swing_duration_s <= 0.0 || config_.four_feet_ground_s < 0.0 ||
+      config_.four_feet_climbing_s < 0.0 || config_.max_body_speed_m_s <= 0.0 ||
+      config_.max_body_rate_rad_s <= 0.0) {
+    throw InputError("gait: durations must be >= 0 and speeds > 0");
+  }
+  double t = start_time_s;
+  auto shiftDuration = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
+                           double minimum_s) {
+    const double d = (b.translation() - a.translation()).norm();
+    return std::max({minimum_s, d / config_.max_body_speed_m_s,
+                     rotationAngle(a, b) / config_.max_body_rate_rad_s});
+  };
+  for (size_t k = 0; k < plan_.steps.size(); ++k) {
+    const PlanStep& step = plan_.steps[k];
+    const double four_feet = groundStance(static_cast<int>(k)) ? config_.four_feet_ground_s
+                                                               : config_.four_feet_climbing_s;
+    const double shift = shiftDuration(plan_.stances[k].T_world_base, step.T_world_base, four_feet);
+    phases_.push_back({PhaseType::kShift, static_cast<int>(k), t, t + shift, shift});
+    t += shift;
+    phases_.push_back({PhaseType::kSwing, static_cast<int>(k), t, t + config_.swing_duration_s,
+                       config_.swing_duration_s});
+    t += config_.swing_duration_s;
+    swings_.emplace_back(ankleOf(step.from, foot_length_m_), step.from.n_world,
+                         ankleOf(step.to, foot_length_m_), step.to.n_world, plan_.swing_clearance_m,
+                         config_.swing_duration_s);
+  }
+  const Eigen::Isometry3d& last =
+      plan_.steps.empty() ? plan_.stances.front().T_world_base : plan_.steps.back().T_world_base;
+  const int last_stance = static_cast<int>(plan_.stances.size()) - 1;
+  const double four_feet =
+      groundStance(last_stance) ? config_.four_feet_ground_s : config_.four_feet_climbing_s;
+  const double final_shift = shiftDuration(last, plan_.T_world_base_final, four_feet);
+  phases_.push_back({PhaseType::kFinalShift, -1, t, t + final_shift, final_shift});
+}
+
+bool GaitSchedule::groundStance(int step) const {
+  const PlanStance& stance = plan_.stances[std::clamp<int>(step, 0, plan_.stances.size() - 1)];
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  for (const Foothold& f : stance.feet) n += f.n_world.normalized();
+  if (n.norm() < 1e-9) return false;
+  return n.normalized().dot(up_world_) >= std::cos(config_.ground_max_tilt_deg * M_PI / 180.0);
+}
+
+int GaitSchedule::phaseAt(double t_s) const {
+  // Phases are contiguous and ordered: the first whose end lies beyond t.
+  auto it = std::upper_bound(phases_.begin(), phases_.end(), t_s,
+                             [](double t, const GaitPhase& p) { return t < p.end_s; });
+  if (it == phases_.end()) return static_cast<int>(phases_.size()) - 1;
+  return static_cast<int>(it - phases_.begin());
+}
+
+const PlanStance& GaitSchedule::stanceAt(int phase) const {
+  const GaitPhase& p = phases_[phase];
+  if (p.type == PhaseType::kFinalShift) return plan_.stances.back();
+  return plan_.stances[p.step];
+}
+
+BodyReference GaitSchedule::body(double t_s) const {
+  const int i = phaseAt(t_s);
+  const GaitPhase& p = phases_[i];
+  switch (p.type) {
+    case PhaseType::kShift:
+      return bodyShift(plan_.stances[p.step].T_world_base, plan_.steps[p.step].T_world_base,
+                       p.motion_s, t_s - p.start_s);
+    case PhaseType::kSwing: {
+      BodyReference ref;
+      ref.T_world_base = plan_.steps[p.step].T_world_base;
+      return ref;
+    }
+    case PhaseType::kFinalShift: {
+      const Eigen::Isometry3d& from = plan_.steps.empty() ? plan_.stances.front().T_world_base
+                                                          : plan_.steps.back().T_world_base;
+      return bodyShift(from, plan_.T_world_base_final, p.motion_s, t_s - p.start_s);
+    }
+  }
+  return {};
+}
+
+FootReference GaitSchedule::foot(Leg leg, double t_s) const {
+  const int i = phaseAt(t_s);
+  const GaitPhase& p = phases_[i];
+  FootReference ref;
+  if (p.type == PhaseType::kSwing && plan_.steps[p.step].leg == leg) {
+    const PlanStep& step = plan_.steps[p.step];
+    ref.stance = false;
+    ref.ankle_world = swings_[p.step].at(t_s - p.start_s, config_.touchdown_search_speed_m_s,
+                                         config_.touchdown_search_depth_m);
+    ref.n_world = step.to.n_world.normalized();
+    ref.surface_id = step.to.surface_id;
+    ref.quality = step.to.quality;
+    return ref;
+  }
+  // In stance: the foothold of the stance this phase starts from, or, in a swing phase of another
+  // leg, the same foothold (only the swinging leg changes).
+  const PlanStance& stance = stanceAt(i);
+  const Foothold& f = stance.feet[index(leg)];
+  ref.ankle_world.p = ankleOf(f, foot_length_m_);
+  ref.n_world = f.n_world.normalized();
+  ref.surface_id = f.surface_id;
+  ref.quality = f.quality;
+  // Time since this leg's last touchdown: the end of its last swing before t.
+  for (int j = i - 1; j >= 0; --j) {
+    const GaitPhase& q = phases_[j];
+    if (q.type == PhaseType::kSwing && plan_.steps[q.step].leg == leg) {
+      ref.since_touchdown_s = t_s - q.end_s;
+      break;
+    }
+  }
+  return ref;
+}
+
+bool GaitSchedule::inStance(Leg leg, double t_s) const {
+  const GaitPhase& p = phases_[phaseAt(t_s)];
+  if (t_s < phases_.front().start_s || t_s >= endTime_s()) return true;
+  return !(p.type == PhaseType::kSwing && plan_.steps[p.step].leg == leg);
+}
+
+void GaitSchedule::retimePhaseEnd(int phase, double end_s) {
+  if (phase < 0 || phase >= static_cast<int>(phases_.size())) {
+    throw std::out_of_range("GaitSchedule::retimePhaseEnd: no such phase");
+  }
+  GaitPhase& p = phases_[phase];
+  const double new_end = std::max(end_s, p.start_s + 1e-3);
+  const double delta = new_end - p.end_s;
+  p.end_s = new_end;
+  for (size_t j = phase + 1; j < phases_.size(); ++j) {
+    phases_[j].start_s += delta;
+    phases_[j].end_s += delta;
+  }
+}
+
+double GaitSchedule::liftOff_s(int step) const { return phases_[swingPhase(step)].start_s; }
+double GaitSchedule::touchdown_s(int step) const { return phases_[swingPhase(step)].end_s; }
+
+}  // namespace ferroclimb

@@ -1,0 +1,108 @@
+#include "ferroclimb/locomotion/gait_schedule.h"
+
+#include <gtest/gtest.h>
+
+#include "crawl_test_support.h"
+
+namespace ferroclimb {
+namespace {
+
+using testing::crawlOnScene;
+using testing::referenceRobot;
+using testing::storedScene;
+
+GaitSchedule scheduleFor(const std::string& scene_name, const GaitConfig& config) {
+  const Scene scene = storedScene(scene_name);
+  return GaitSchedule(crawlOnScene(scene, {}, "near"), referenceRobot(), config,
+                      scene.gravity_world, 1.0);
+}
+
+TEST(GaitSchedule, FourFeetTimeFollowsTheOrientation) {
+  GaitConfig config;
+  config.four_feet_ground_s = 0.2;
+  config.four_feet_climbing_s = 0.6;
+  config.max_body_speed_m_s = 100.0;  // let the four-feet time decide
+  for (const char* name : {"flat_ground", "wall", "ceiling"}) {
+    const GaitSchedule schedule = scheduleFor(name, config);
+    const double expected = std::string(name) == "flat_ground" ? 0.2 : 0.6;
+    for (const GaitPhase& p : schedule.phases()) {
+      if (p.type == PhaseType::kShift) EXPECT_NEAR(p.end_s - p.start_s, expected, 1e-9) << name;
+      if (p.type == PhaseType::kSwing) EXPECT_NEAR(p.end_s - p.start_s, 0.5, 1e-9) << name;
+    }
+  }
+}
+
+TEST(GaitSchedule, OneLegSwingsAtATimeAndPhasesAreContiguous) {
+  const GaitSchedule schedule = scheduleFor("wall", GaitConfig());
+  const auto& phases = schedule.phases();
+  EXPECT_DOUBLE_EQ(phases.front().start_s, 1.0);
+  for (size_t i = 1; i < phases.size(); ++i)
+    EXPECT_DOUBLE_EQ(phases[i].start_s, phases[i - 1].end_s);
+  for (double t = schedule.startTime_s(); t < schedule.endTime_s(); t += 0.01) {
+    int swinging = 0;
+    for (Leg leg : kAllLegs) swinging += schedule.inStance(leg, t) ? 0 : 1;
+    EXPECT_LE(swinging, 1) << t;
+  }
+}
+
+TEST(GaitSchedule, ReferencesAreContinuousAcrossPhases) {
+  const GaitSchedule schedule = scheduleFor("flat_ground", GaitConfig());
+  const double dt = 1e-4;
+  Eigen::Vector3d last_body = schedule.body(schedule.startTime_s()).T_world_base.translation();
+  std::array<Eigen::Vector3d, kNumLegs> last_feet;
+  for (Leg leg : kAllLegs)
+    last_feet[index(leg)] = schedule.foot(leg, schedule.startTime_s()).ankle_world.p;
+  for (double t = schedule.startTime_s() + dt; t < schedule.endTime_s(); t += dt) {
+    const Eigen::Vector3d body = schedule.body(t).T_world_base.translation();
+    EXPECT_LT((body - last_body).norm(), 1e-3) << t;
+    last_body = body;
+    for (Leg leg : kAllLegs) {
+      const Eigen::Vector3d p = schedule.foot(leg, t).ankle_world.p;
+      EXPECT_LT((p - last_feet[index(leg)]).norm(), 1e-3) << toString(leg) << " at " << t;
+      last_feet[index(leg)] = p;
+    }
+  }
+}
+
+TEST(GaitSchedule, MagnetCommandsLeadLiftOffAndTouchdown) {
+  GaitConfig config = GaitConfig::forMagnet(referenceRobot().magnet());
+  const GaitSchedule schedule = scheduleFor("ceiling", config);
+  for (size_t k = 0; k < schedule.plan().steps.size(); ++k) {
+    const int step = static_cast<int>(k);
+    EXPECT_NEAR(schedule.liftOff_s(step) - schedule.magnetOffTime_s(step), 0.35, 1e-12);
+    EXPECT_NEAR(schedule.touchdown_s(step) - schedule.magnetOnTime_s(step), 0.09, 1e-12);
+    EXPECT_NEAR(schedule.touchdown_s(step) - schedule.liftOff_s(step), config.swing_duration_s,
+                1e-12);
+  }
+}
+
+TEST(GaitSchedule, RetimingALateTouchdownDelaysEverythingAfterWithoutAJump) {
+  GaitSchedule schedule = scheduleFor("wall", GaitConfig());
+  const double end_before = schedule.endTime_s();
+  const int swing = 1;  // the first swing
+  ASSERT_EQ(schedule.phases()[swing].type, PhaseType::kSwing);
+  const double td = schedule.phases()[swing].end_s;
+  const Eigen::Vector3d body_before = schedule.body(td + 0.3).T_world_base.translation();
+  schedule.retimePhaseEnd(swing, td + 0.25);
+  EXPECT_NEAR(schedule.endTime_s(), end_before + 0.25, 1e-9);
+  EXPECT_NEAR(schedule.touchdown_s(0), td + 0.25, 1e-9);
+  // The next shift now starts 0.25 s later: at td + 0.3 the body is where it was at td + 0.05.
+  EXPECT_TRUE(schedule.body(td + 0.3).T_world_base.translation().isApprox(
+      scheduleFor("wall", GaitConfig()).body(td + 0.05).T_world_base.translation(), 1e-9));
+  (void)body_before;
+  // During the extra time the swing foot searches down the normal.
+  const Leg leg = schedule.plan().steps[0].leg;
+  const FootReference f = schedule.foot(leg, td + 0.1);
+  EXPECT_FALSE(f.stance);
+  EXPECT_LT(f.ankle_world.v.dot(f.n_world), 0.0);
+}
+
+TEST(GaitSchedule, RejectsAnInconsistentPlan) {
+  FootholdPlan plan = crawlOnScene(storedScene("flat_ground"));
+  plan.stances.pop_back();
+  EXPECT_ANY_THROW(
+      GaitSchedule(plan, referenceRobot(), GaitConfig(), Eigen::Vector3d(0, 0, -9.81), 0.0));
+}
+
+}  // namespace
+}  // namespace ferroclimb

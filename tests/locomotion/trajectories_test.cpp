@@ -1,0 +1,85 @@
+#include "ferroclimb/locomotion/trajectories.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace ferroclimb {
+namespace {
+
+TEST(MinJerk, StartsAndEndsAtRestAndIsMonotonic) {
+  EXPECT_DOUBLE_EQ(minJerk(0.0).s, 0.0);
+  EXPECT_DOUBLE_EQ(minJerk(1.0).s, 1.0);
+  EXPECT_DOUBLE_EQ(minJerk(0.0).ds_dtau, 0.0);
+  EXPECT_DOUBLE_EQ(minJerk(1.0).ds_dtau, 0.0);
+  EXPECT_DOUBLE_EQ(minJerk(0.5).s, 0.5);
+  double last = -1.0;
+  for (int i = 0; i <= 100; ++i) {
+    const double s = minJerk(i / 100.0).s;
+    EXPECT_GE(s, last);
+    last = s;
+  }
+}
+
+TEST(BodyShift, VelocityIsTheDerivativeOfPosition) {
+  Eigen::Isometry3d a = Eigen::Isometry3d::Identity(), b = Eigen::Isometry3d::Identity();
+  a.translation() << 0.1, 0.2, 0.3;
+  b.translation() << 0.5, -0.1, 0.35;
+  b.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, 0.5, 1.0).normalized()).toRotationMatrix();
+  const double T = 0.8, h = 1e-6;
+  for (double t : {0.1, 0.37, 0.6}) {
+    const BodyReference r0 = bodyShift(a, b, T, t), r1 = bodyShift(a, b, T, t + h);
+    const Eigen::Vector3d v_fd =
+        (r1.T_world_base.translation() - r0.T_world_base.translation()) / h;
+    EXPECT_LT((v_fd - r0.v_world_base).norm(), 1e-4);
+    const Eigen::AngleAxisd dR(r1.T_world_base.linear() * r0.T_world_base.linear().transpose());
+    const Eigen::Vector3d w_fd = dR.axis() * dR.angle() / h;
+    EXPECT_LT((w_fd - r0.w_world_base).norm(), 1e-4);
+  }
+  EXPECT_TRUE(bodyShift(a, b, T, T + 1.0).T_world_base.isApprox(b, 1e-9));
+  EXPECT_TRUE(bodyShift(a, b, T, -1.0).T_world_base.isApprox(a, 1e-9));
+}
+
+TEST(SwingTrajectory, LeavesAndArrivesAlongTheNormalsAndClearsTheSurface) {
+  // Ground to wall: lift off the floor (n = +z), land on a wall facing -x.
+  const Eigen::Vector3d from(0.0, 0.0, 0.06), to(0.4, 0.0, 0.3);
+  const Eigen::Vector3d n_from = Eigen::Vector3d::UnitZ(), n_to = -Eigen::Vector3d::UnitX();
+  const SwingTrajectory swing(from, n_from, to, n_to, 0.05, 0.5);
+  EXPECT_TRUE(swing.at(0.0).p.isApprox(from));
+  EXPECT_TRUE(swing.at(0.5).p.isApprox(to));
+  // Early and late in the swing the motion points along the normals.
+  const Eigen::Vector3d early = (swing.at(0.02).p - from).normalized();
+  const Eigen::Vector3d late = (to - swing.at(0.48).p).normalized();
+  EXPECT_GT(early.dot(n_from), 0.99);
+  EXPECT_GT(late.dot(-n_to), 0.99);
+  // Velocity is the derivative of position.
+  for (double t : {0.1, 0.25, 0.4}) {
+    const Eigen::Vector3d v_fd = (swing.at(t + 1e-6).p - swing.at(t).p) / 1e-6;
+    EXPECT_LT((v_fd - swing.at(t).v).norm(), 1e-4);
+  }
+}
+
+TEST(SwingTrajectory, PeaksAtTheClearanceOnAFlatStep) {
+  const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  const SwingTrajectory swing(Eigen::Vector3d(0, 0, 0), n, Eigen::Vector3d(0.2, 0, 0), n, 0.05,
+                              0.4);
+  double peak = 0.0;
+  for (int i = 0; i <= 400; ++i) peak = std::max(peak, swing.at(i * 0.001).p.z());
+  EXPECT_NEAR(peak, 0.05, 1e-3);
+}
+
+TEST(SwingTrajectory, KeepsSearchingDownTheNormalAfterAMissedTouchdownThenStops) {
+  const Eigen::Vector3d n = -Eigen::Vector3d::UnitZ();  // a ceiling
+  const SwingTrajectory swing(Eigen::Vector3d(0, 0, 1), n, Eigen::Vector3d(0.2, 0, 1), n, 0.05,
+                              0.4);
+  const PointReference late = swing.at(0.4 + 0.2, 0.05, 0.03);
+  EXPECT_NEAR(late.p.z(), 1.0 + 0.01, 1e-9);  // moved 1 cm further into the ceiling
+  EXPECT_GT(late.v.z(), 0.0);
+  const PointReference done = swing.at(0.4 + 5.0, 0.05, 0.03);
+  EXPECT_NEAR(done.p.z(), 1.03, 1e-9);
+  EXPECT_DOUBLE_EQ(done.v.norm(), 0.0);
+}
+
+}  // namespace
+}  // namespace ferroclimb
