@@ -36,6 +36,7 @@ add_subdirectory(foothold_planner)
 add_subdirectory(drivers)
 add_subdirectory(locomotion)
 add_subdirectory(sim)
+add_subdirectory(closed_loop)
 add_subdirectory(apps)
 
 if(FERROCLIMB_BUILD_TESTS)

@@ -1,1 +1,1 @@
-ferroclimb_add_part(locomotion PUBLIC_DEPS ferroclimb::core PRIVATE_DEPS Ceres::ceres)
+ferroclimb_add_part(locomotion PUBLIC_DEPS ferroclimb::core ferroclimb::drivers PRIVATE_DEPS Ceres::ceres)
