@@ -18,7 +18,7 @@ struct BaseEstimate {
   Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
   Eigen::Vector3d v_world_base = Eigen::Vector3d::Zero();
   Eigen::Vector3d w_base = Eigen::Vector3d::Zero();  ///< body rate, base axes
-  std::array<Eigen::Vector3d, kNumLegs> q_legs{};  ///< [leg] joint angles
+  std::array<Eigen::Vector3d, kNumLegs> q_legs{};    ///< [leg] joint angles
   std::array<Eigen::Vector3d, kNumLegs> dq_legs{};
 };
 

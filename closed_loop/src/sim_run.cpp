@@ -1,0 +1,209 @@
+#include "ferroclimb/closed_loop/sim_run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/datasets/scene.h"
+#include "ferroclimb/locomotion/crawl_controller.h"
+#include "ferroclimb/locomotion/crawl_generator.h"
+#include "ferroclimb/sim/sim_world.h"
+
+namespace ferroclimb {
+namespace {
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = p * (v.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  const double frac = pos - i;
+  return i + 1 < v.size() ? v[i] * (1 - frac) + v[i + 1] * frac : v[i];
+}
+
+}  // namespace
+
+SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
+                           const SimRunOptions& options) {
+  if (!(options.duration_s > 0.0) || !std::isfinite(options.duration_s)) {
+    throw InputError("sim: --duration must be a positive number of seconds");
+  }
+  if (!(options.payload_kg >= 0.0) || !std::isfinite(options.payload_kg)) {
+    throw InputError("sim: --payload-kg must be >= 0");
+  }
+  if (!(options.speed_m_s >= 0.0) || !std::isfinite(options.speed_m_s)) {
+    throw InputError("sim: --speed must be >= 0 (0: as fast as the controller sustains)");
+  }
+  if (scene.stances.empty()) throw InputError(scene.source_file + ": the scene has no stance");
+  if (scene.goals.empty())
+    throw InputError(scene.source_file + ": the scene has no goal to walk to");
+  const SceneGoal* goal =
+      options.goal.empty() ? &scene.goals.front() : scene.findGoal(options.goal);
+  if (goal == nullptr) {
+    throw InputError(scene.source_file + ": no goal named '" + options.goal + "'");
+  }
+  const SceneStance& start = scene.stances.front();
+  if (!start.feet_world) {
+    throw InputError(scene.source_file + ": stance '" + start.name +
+                     "' has no feet; the crawl starts from given footholds");
+  }
+
+  // The crawl and its timing. A speed limit stretches the four-feet phases so that the body's mean
+  // speed over a cycle is at most that speed.
+  CrawlConfig crawl;
+  GaitConfig gait = GaitConfig::forMagnet(robot.magnet());
+  if (options.speed_m_s > 0.0) {
+    const double step_s = crawl.stride_m / (4.0 * options.speed_m_s);
+    gait.four_feet_ground_s = std::max(gait.four_feet_ground_s, step_s - gait.swing_duration_s);
+    gait.four_feet_climbing_s = std::max(gait.four_feet_climbing_s, step_s - gait.swing_duration_s);
+  }
+  Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
+  T_start.linear() = start.R_world_base.normalized().toRotationMatrix();
+  T_start.translation() = start.base_position_world;
+  const FootholdPlan plan = generateCrawl(robot, T_start, *start.feet_world,
+                                          goal->base_position_world, scene.gravity_world, crawl);
+
+  SimConfig sim_config;
+  sim_config.payload_kg = options.payload_kg;
+  SimWorld world(scene, robot, sim_config);
+  world.reset(start);
+
+  CrawlControllerConfig cc;
+  cc.source =
+      options.controller == ControllerKind::kMpc ? JointTargetSource::kMpc : JointTargetSource::kIk;
+  cc.gait = gait;
+  cc.payload_kg = options.payload_kg;
+  cc.payload_position_base = sim_config.payload_position_base;
+  CrawlController controller(robot, plan, cc, scene.gravity_world);
+
+  SimRunResult result;
+  result.scene = scene.name;
+  result.controller = options.controller;
+  result.payload_kg = options.payload_kg;
+  result.gravity_world = scene.gravity_world;
+
+  HardwareInterface& hardware = world.hardware();
+  RobotMeasurement measurement;
+  RobotCommand command;
+  HardwareStatus status = hardware.read(&measurement);
+  controller.start(measurement);
+
+  const Eigen::Vector3d n = T_start.linear().col(2);
+  Eigen::Vector3d heading = goal->base_position_world - T_start.translation();
+  heading -= n * n.dot(heading);
+  if (heading.norm() > 1e-9) heading.normalize();
+  const Eigen::Vector3d p_start = world.truth().T_world_base.translation();
+
+  const auto wall_start = std::chrono::steady_clock::now();
+  double next_record = 0.0, next_progress = 1.0;
+  double err_sq_sum = 0.0;
+  int err_count = 0;
+  const double tick = cc.tick_period_s;
+  std::vector<double> solve_ms;
+  auto record = [&](const SimTruth& truth, const ControllerTelemetry& tel) {
+    SimSample s;
+    s.t_s = truth.time_s;
+    s.p_world_base = truth.T_world_base.translation();
+    s.p_world_base_ref = tel.reference.T_world_base.translation();
+    s.q_world_base = Eigen::Quaterniond(truth.T_world_base.linear());
+    for (int i = 0; i < kNumJoints; ++i) {
+      s.tau_Nm[i] = truth.tau[i];
+      s.dq_rad_s[i] = truth.dq[i];
+    }
+    for (Leg leg : kAllLegs) {
+      const FootTruth& f = truth.feet[index(leg)];
+      FootSample& fs = s.feet[index(leg)];
+      fs.contact = f.in_contact;
+      fs.planned_stance = tel.stance[index(leg)];
+      const Eigen::Vector3d nf = f.n_world;
+      fs.normal_N = f.in_contact ? f.f_world_contact.dot(nf) : 0.0;
+      fs.tangential_N = f.tangential_N;
+      fs.capacity_N = f.adhesion_capacity_N;
+      fs.friction_coefficient = robot.magnet().friction_coefficient();
+    }
+    result.samples.push_back(s);
+  };
+
+  bool hold_reported = false;
+  double hold_since = -1.0;
+  while (world.time_s() < options.duration_s - 1e-9) {
+    status = hardware.read(&measurement);
+    const ControllerTelemetry& tel = controller.update(measurement, status, &command);
+    hardware.write(command);
+    if (tel.mpc_solved_this_tick) {
+      solve_ms.push_back(tel.mpc_solve_ms);
+      result.mpc_iterations.push_back(tel.mpc_iterations);
+      if (tel.mpc_failed) ++result.mpc_failures;
+    }
+    world.step(tick);
+    const SimTruth truth = world.truth();
+    for (int i = 0; i < kNumJoints; ++i) {
+      result.max_joint_torque_Nm = std::max(result.max_joint_torque_Nm, std::abs(truth.tau[i]));
+      result.max_joint_speed_rad_s = std::max(result.max_joint_speed_rad_s, std::abs(truth.dq[i]));
+    }
+    for (const FootTruth& f : truth.feet) {
+      result.max_normal_pull_N = std::max(result.max_normal_pull_N, f.normal_pull_N);
+    }
+    const double err =
+        (truth.T_world_base.translation() - tel.reference.T_world_base.translation()).norm();
+    err_sq_sum += err * err;
+    ++err_count;
+    result.max_base_position_error_m = std::max(result.max_base_position_error_m, err);
+    if (truth.time_s + 1e-9 >= next_record) {
+      record(truth, tel);
+      next_record += options.record_period_s;
+    }
+    result.steps_completed = tel.steps_completed;
+    result.releases_refused = tel.releases_refused;
+    if (options.progress && truth.time_s + 1e-9 >= next_progress) {
+      const double d = heading.dot(truth.T_world_base.translation() - p_start);
+      std::fprintf(
+          stderr, "\rsim: %s %s  t %.1f/%.1f s  distance %.3f m  steps %d%s", scene.name.c_str(),
+          toString(options.controller), truth.time_s, options.duration_s, d, tel.steps_completed,
+          solve_ms.empty() ? ""
+                           : (std::string("  mpc median ") +
+                              std::to_string(percentile(solve_ms, 0.5)).substr(0, 5) + " ms")
+                                 .c_str());
+      next_progress += 1.0;
+    }
+    if (world.fell()) {
+      result.fell = true;
+      result.failure = "fell: " + world.fallReason();
+      break;
+    }
+    if (tel.mode == ControllerMode::kHolding) {
+      if (!hold_reported) {
+        hold_reported = true;
+        hold_since = truth.time_s;
+        result.failure = std::string("safe hold: ") + toString(tel.hold_reason);
+      }
+      // Keep simulating a while to show that the hold holds, then stop.
+      if (truth.time_s - hold_since > 2.0) break;
+    }
+    if (tel.mode == ControllerMode::kFinished) {
+      result.goal_reached = true;
+      break;
+    }
+  }
+  if (options.progress) std::fprintf(stderr, "\n");
+  const SimTruth truth = world.truth();
+  result.sim_time_s = truth.time_s;
+  result.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  result.distance_m = heading.dot(truth.T_world_base.translation() - p_start);
+  result.mean_speed_mps = result.sim_time_s > 0.0 ? result.distance_m / result.sim_time_s : 0.0;
+  result.rms_base_position_error_m = err_count > 0 ? std::sqrt(err_sq_sum / err_count) : 0.0;
+  result.mpc_solve_ms = std::move(solve_ms);
+  if (!result.goal_reached && result.failure.empty() &&
+      (truth.T_world_base.translation() - goal->base_position_world).norm() <= goal->tolerance_m) {
+    result.goal_reached = true;
+  }
+  result.success = !result.fell && result.failure.empty();
+  return result;
+}
+
+}  // namespace ferroclimb

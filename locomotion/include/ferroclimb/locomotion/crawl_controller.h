@@ -1,0 +1,117 @@
+#pragma once
+// CrawlController: executes a FootholdPlan on the robot through the HardwareInterface's
+// measurements and commands. Each tick it estimates the body state (leg odometry + IMU), advances
+// the gait schedule — lift-off only when the feet that stay can hold the robot, touchdown detected
+// from the measured feet, the schedule retimed for early and late touchdowns — sends the magnet
+// commands ahead of lift-off and touchdown, and turns the references into joint set-points: with
+// the MPC (contact forces and joint velocities from the Ceres NMPC, feed-forward torques Jᵀλ) or
+// with the IK baseline (closed-form leg IK of the body and foot trajectories, PID only).
+//
+// Safety. A magnet is commanded off only when checkSupport() says the remaining feet hold the
+// robot with the adhesion safety factor; otherwise the lift-off waits. Faults — a hardware fault,
+// repeated solver failures, a missed touchdown, a magnet that does not switch — put the robot in
+// a safe hold: joints hold their measured positions, magnets keep their state.
+
+#include <Eigen/Geometry>
+#include <array>
+#include <memory>
+#include <string>
+
+#include "ferroclimb/core/foothold_plan.h"
+#include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/drivers/hardware_interface.h"
+#include "ferroclimb/locomotion/gait_schedule.h"
+#include "ferroclimb/locomotion/state_estimator.h"
+
+namespace ferroclimb {
+
+enum class JointTargetSource { kMpc, kIk };
+
+struct CrawlControllerConfig {
+  JointTargetSource source = JointTargetSource::kMpc;
+  GaitConfig gait;
+  /// Period of update() calls (the command rate) and of MPC solves (a multiple of it).
+  double tick_period_s = 0.002;
+  double mpc_period_s = 0.01;
+  /// Motor-controller gains for legs in stance and in swing.
+  double kp_stance_Nm_per_rad = 150.0;
+  double kd_stance_Nm_s_per_rad = 3.0;
+  double kp_swing_Nm_per_rad = 60.0;
+  double kd_swing_Nm_s_per_rad = 1.5;
+  /// Payload on the body (the MPC and the support check model it).
+  double payload_kg = 0.0;
+  Eigen::Vector3d payload_position_base = Eigen::Vector3d(0.0, 0.0, 0.08);
+  /// Allowed pull = magnet capacity × quality ÷ this.
+  double adhesion_safety_factor = 2.0;
+  /// The support check's cones and pull limits are tightened by this fraction.
+  double support_cone_shrink = 0.1;
+  /// Touchdown: after this fraction of the swing, the ankle within touchdown_distance_m of the
+  /// target surface, or pushing on it with more than touchdown_force_N (from the joint torques).
+  double touchdown_min_progress = 0.6;
+  double touchdown_distance_m = 0.004;
+  double touchdown_force_N = 30.0;
+  /// The landing magnet is commanded on no earlier than the schedule's lead and only once the
+  /// ankle is this close to the surface (pulses fired in the air do not count).
+  double magnet_on_distance_m = 0.01;
+  /// A lift-off held back longer than this (the remaining feet cannot hold the robot) is a fault.
+  double max_liftoff_wait_s = 4.0;
+  /// This many MPC failures in a row put the robot in the safe hold.
+  int max_consecutive_solver_failures = 5;
+};
+
+enum class ControllerMode { kWalking, kFinished, kHolding };
+enum class HoldReason {
+  kNone,
+  kHardwareFault,
+  kSolverFailure,
+  kMissedTouchdown,
+  kReleaseRefused,
+  kUnreachable,
+};
+const char* toString(HoldReason reason);
+
+/// What one tick did, for logs and plots.
+struct ControllerTelemetry {
+  double time_s = 0.0;
+  ControllerMode mode = ControllerMode::kWalking;
+  HoldReason hold_reason = HoldReason::kNone;
+  HardwareFault hardware_fault = HardwareFault::kNone;
+  int phase = 0;
+  int steps_completed = 0;
+  std::array<bool, kNumLegs> stance{};
+  BodyReference reference;
+  BaseEstimate estimate;
+  /// Contact forces the controller asked for (MPC), world frame; zero for the IK baseline.
+  std::array<Eigen::Vector3d, kNumLegs> f_world_planned{};
+  bool mpc_solved_this_tick = false;
+  double mpc_solve_ms = 0.0;
+  int mpc_iterations = 0;
+  bool mpc_failed = false;
+  int releases_refused = 0;
+};
+
+class CrawlController {
+ public:
+  CrawlController(const RobotModel& robot, const FootholdPlan& plan,
+                  const CrawlControllerConfig& config, const Eigen::Vector3d& gravity_world);
+  ~CrawlController();
+  CrawlController(const CrawlController&) = delete;
+  CrawlController& operator=(const CrawlController&) = delete;
+
+  /// Starts the plan at the measurement's time: the robot stands in the plan's first stance.
+  void start(const RobotMeasurement& measurement);
+  /// One tick: `status` is what the hardware's read() returned. Fills `command`.
+  const ControllerTelemetry& update(const RobotMeasurement& measurement,
+                                    const HardwareStatus& status, RobotCommand* command);
+  /// Puts the robot into the safe hold from outside (an operator's stop).
+  void hold(HoldReason reason);
+
+  const GaitSchedule& schedule() const;
+  const ControllerTelemetry& telemetry() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ferroclimb

@@ -1,0 +1,500 @@
+#include "ferroclimb/locomotion/crawl_controller.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "ferroclimb/core/errors.h"
+#include "ferroclimb/locomotion/mpc.h"
+#include "ferroclimb/locomotion/support_check.h"
+
+namespace ferroclimb {
+
+const char* toString(HoldReason reason) {
+  switch (reason) {
+    case HoldReason::kNone:
+      return "none";
+    case HoldReason::kHardwareFault:
+      return "hardware_fault";
+    case HoldReason::kSolverFailure:
+      return "solver_failure";
+    case HoldReason::kMissedTouchdown:
+      return "missed_touchdown";
+    case HoldReason::kReleaseRefused:
+      return "release_refused";
+    case HoldReason::kUnreachable:
+      return "unreachable";
+  }
+  return "unknown";
+}
+
+namespace {
+
+/// What the controller knows of one magnet from its own commands (the driver's status arrives
+/// only every 0.5 s): when it was last switched and which way.
+struct MagnetTrack {
+  bool on = true;
+  double switched_s = -1e9;  ///< time of the last command (the start stance: long ago)
+  bool was_full_before_off = true;
+};
+
+}  // namespace
+
+struct CrawlController::Impl {
+  Impl(const RobotModel& r, const FootholdPlan& plan, const CrawlControllerConfig& c,
+       const Eigen::Vector3d& g)
+      : robot(r), config(c), gravity(g), schedule(plan, r, c.gait, g, 0.0), estimator(r) {
+    if (!(config.tick_period_s > 0.0) || !(config.mpc_period_s > 0.0) ||
+        !(config.adhesion_safety_factor >= 1.0) || config.payload_kg < 0.0) {
+      throw InputError(
+          "crawl controller: tick and MPC periods must be > 0, the adhesion safety factor >= 1 "
+          "and the payload >= 0");
+    }
+    mass_kg = robot.totalMass_kg() + config.payload_kg;
+    const RigidBodyProperties body = robot.rigidBodyAtNominalStance();
+    com_base = (body.mass_kg * body.com_base + config.payload_kg * config.payload_position_base) /
+               (body.mass_kg + config.payload_kg);
+    stance.fill(true);
+    if (config.source == JointTargetSource::kMpc) {
+      MpcConfig mc;
+      mc.payload_kg = config.payload_kg;
+      mc.payload_position_base = config.payload_position_base;
+      mc.tick_period_s = config.mpc_period_s;
+      mpc = std::make_unique<Mpc>(robot, mc);
+      knots.resize(mpc->knotTimes_s().size());
+    }
+  }
+
+  const RobotModel& robot;
+  CrawlControllerConfig config;
+  Eigen::Vector3d gravity;
+  GaitSchedule schedule;
+  StateEstimator estimator;
+  ControllerTelemetry telemetry;
+  double mass_kg = 0.0;
+  Eigen::Vector3d com_base = Eigen::Vector3d::Zero();
+
+  int phase = 0;
+  std::array<bool, kNumLegs> stance{};
+  std::array<MagnetTrack, kNumLegs> magnets{};
+  std::array<MagnetCommand, kNumLegs> pending_magnet{};
+  int off_sent_step = -1;
+  int on_sent_step = -1;
+  double liftoff_wait_since_s = -1.0;
+  bool refused_this_step = false;
+
+  std::array<Eigen::Vector3d, kNumLegs> q_target{}, dq_target{}, tau_ff{};
+  std::array<Eigen::Vector3d, kNumLegs> q_hold{};
+  bool holding = false;
+
+  std::unique_ptr<Mpc> mpc;
+  std::vector<MpcKnot> knots;
+  double last_solve_s = -1e9;
+  bool have_solution = false;
+  double solution_time_s = 0.0;
+  std::array<Eigen::Vector3d, kNumLegs> q_at_solve{}, dq_solution{};
+  int consecutive_failures = 0;
+
+  double footLength() const { return robot.legGeometry().foot_length_m; }
+
+  /// Allowed normal pull of a foot's magnet at time t (capacity × quality ÷ safety factor), from
+  /// the commands the controller sent.
+  double allowedAdhesion(Leg leg, double t, double quality) const {
+    const MagnetParams& mp = robot.magnet();
+    const MagnetTrack& m = magnets[index(leg)];
+    double fraction = 0.0;
+    if (m.on) {
+      const int pulses = static_cast<int>(std::floor((t - m.switched_s) / mp.switch_on_s + 1e-9));
+      fraction = std::clamp(static_cast<double>(pulses) / mp.pulses_for_full_force, 0.0, 1.0);
+    } else {
+      fraction = (t - m.switched_s < mp.switch_off_s && m.was_full_before_off) ? 1.0 : 0.0;
+    }
+    return fraction * mp.normal_hold_N * quality / config.adhesion_safety_factor;
+  }
+
+  bool magnetFullyOff(Leg leg, double t) const {
+    const MagnetTrack& m = magnets[index(leg)];
+    return !m.on && t - m.switched_s >= robot.magnet().switch_off_s;
+  }
+
+  void commandMagnet(Leg leg, bool on, double t) {
+    MagnetTrack& m = magnets[index(leg)];
+    if (m.on == on) return;
+    if (!on) m.was_full_before_off = allowedAdhesion(leg, t, 1.0) > 0.0;
+    m.on = on;
+    m.switched_s = t;
+    pending_magnet[index(leg)] = on ? MagnetCommand::kOn : MagnetCommand::kOff;
+  }
+
+  /// Can the stance feet other than `without` hold the robot at time t? `lifting_contact`: the
+  /// released foot still touches (it may push, not pull).
+  bool supportHolds(Leg without, double t, bool released_still_touches) const {
+    const FootholdPlan& plan = schedule.plan();
+    const PlanStance& ps = phaseStance();
+    std::array<SupportContact, kNumLegs> contacts;
+    for (Leg leg : kAllLegs) {
+      const int i = index(leg);
+      if (!stance[i]) continue;
+      if (leg == without && !released_still_touches) continue;
+      SupportContact& c = contacts[i];
+      c.active = true;
+      c.n_world = ps.feet[i].n_world.normalized();
+      c.p_world = estimator.stanceAnkle_world(leg) - footLength() * c.n_world;
+      c.friction_coefficient = robot.magnet().friction_coefficient();
+      c.adhesion_N = leg == without ? 0.0 : allowedAdhesion(leg, t, ps.feet[i].quality);
+    }
+    (void)plan;
+    const Eigen::Vector3d com = telemetry.estimate.T_world_base * com_base;
+    return checkSupport(contacts, mass_kg, com, gravity, config.support_cone_shrink).feasible;
+  }
+
+  const PlanStance& phaseStance() const {
+    const GaitPhase& p = schedule.phases()[phase];
+    const FootholdPlan& plan = schedule.plan();
+    if (p.type == PhaseType::kFinalShift) return plan.stances.back();
+    return p.type == PhaseType::kSwing ? plan.stances[p.step] : plan.stances[p.step];
+  }
+
+  void enterHold(HoldReason reason, const RobotMeasurement& m) {
+    if (holding) return;
+    holding = true;
+    telemetry.mode = ControllerMode::kHolding;
+    telemetry.hold_reason = reason;
+    for (Leg leg : kAllLegs) {
+      for (int j = 0; j < kJointsPerLeg; ++j) {
+        q_hold[index(leg)][j] = m.joints[jointIndex(leg, j)].position_rad;
+      }
+    }
+  }
+
+  /// Ankle of `leg` against its swing target: signed distance along the target normal and the
+  /// force the foot pushes onto the surface (from the measured torques).
+  void touchdownSignals(Leg leg, const PlanStep& step, const RobotMeasurement& m, double* distance,
+                        double* push_N) const {
+    const Eigen::Vector3d n = step.to.n_world.normalized();
+    const Eigen::Vector3d target = step.to.p_world + footLength() * n;
+    *distance = n.dot(estimator.ankle_world(leg) - target);
+    const Eigen::Vector3d& q = telemetry.estimate.q_legs[index(leg)];
+    Eigen::Vector3d tau;
+    for (int j = 0; j < kJointsPerLeg; ++j) tau[j] = m.joints[jointIndex(leg, j)].torque_Nm;
+    const Eigen::Matrix3d J = robot.leg(leg).jacobian(q);
+    const Eigen::FullPivLU<Eigen::Matrix3d> lu(J.transpose());
+    *push_N = 0.0;
+    if (lu.isInvertible()) {
+      const Eigen::Vector3d f_exerted_base = lu.solve(tau);
+      const Eigen::Vector3d n_base = telemetry.estimate.T_world_base.linear().transpose() * n;
+      *push_N = -n_base.dot(f_exerted_base);
+    }
+  }
+
+  void advance(double t, const RobotMeasurement& m) {
+    const FootholdPlan& plan = schedule.plan();
+    const double tick = config.tick_period_s;
+    for (int guard = 0; guard < 4; ++guard) {
+      const GaitPhase& p = schedule.phases()[phase];
+      if (p.type == PhaseType::kFinalShift) {
+        if (t >= p.end_s) telemetry.mode = ControllerMode::kFinished;
+        return;
+      }
+      const PlanStep& step = plan.steps[p.step];
+      const Leg leg = step.leg;
+      if (p.type == PhaseType::kShift) {
+        if (t < p.start_s) return;
+        // Release the magnet of the foot that lifts next, ahead of lift-off, only when the other
+        // feet hold the robot (the released foot still touches and may push).
+        if (off_sent_step < p.step && t >= schedule.magnetOffTime_s(p.step)) {
+          if (supportHolds(leg, t, true)) {
+            commandMagnet(leg, false, t);
+            off_sent_step = p.step;
+          } else if (!refused_this_step) {
+            refused_this_step = true;
+            ++telemetry.releases_refused;
+          }
+        }
+        if (t + 1e-9 < p.end_s) return;
+        const bool released = off_sent_step == p.step && magnetFullyOff(leg, t);
+        if (released && supportHolds(leg, t, false)) {
+          stance[index(leg)] = false;
+          liftoff_wait_since_s = -1.0;
+          refused_this_step = false;
+          ++phase;
+          continue;
+        }
+        if (liftoff_wait_since_s < 0.0) liftoff_wait_since_s = t;
+        if (t - liftoff_wait_since_s > config.max_liftoff_wait_s) {
+          enterHold(HoldReason::kReleaseRefused, m);
+          return;
+        }
+        schedule.retimePhaseEnd(phase, t + tick);
+        return;
+      }
+      // Swing.
+      double distance = 0.0, push = 0.0;
+      touchdownSignals(leg, step, m, &distance, &push);
+      if (on_sent_step < p.step && t >= schedule.magnetOnTime_s(p.step) &&
+          distance <= config.magnet_on_distance_m) {
+        commandMagnet(leg, true, t);
+        on_sent_step = p.step;
+      }
+      const double progress = (t - p.start_s) / p.motion_s;
+      if (progress >= config.touchdown_min_progress &&
+          (distance <= config.touchdown_distance_m || push >= config.touchdown_force_N)) {
+        stance[index(leg)] = true;
+        estimator.touchdown(leg);
+        if (on_sent_step < p.step) {
+          commandMagnet(leg, true, t);
+          on_sent_step = p.step;
+        }
+        schedule.retimePhaseEnd(phase, t);
+        ++telemetry.steps_completed;
+        ++phase;
+        continue;
+      }
+      if (t + tick >= p.end_s) {
+        const GaitConfig& g = schedule.config();
+        const double search_s = g.touchdown_search_depth_m / g.touchdown_search_speed_m_s;
+        if (t - (p.start_s + p.motion_s) > search_s + 0.1) {
+          enterHold(HoldReason::kMissedTouchdown, m);
+          return;
+        }
+        schedule.retimePhaseEnd(phase, t + tick);
+      }
+      return;
+    }
+  }
+
+  /// The ankle reference of every leg at time t: stance ankles where they touched down, swing
+  /// ankles on their trajectory.
+  FootReference ankleReference(Leg leg, double t, bool in_stance_now) const {
+    FootReference ref = schedule.foot(leg, t);
+    if (in_stance_now && ref.stance) {
+      ref.ankle_world.p = estimator.stanceAnkle_world(leg);
+      ref.ankle_world.v.setZero();
+    }
+    return ref;
+  }
+
+  bool ikTargets(const BodyReference& body, double t) {
+    const Eigen::Isometry3d T_base_world = body.T_world_base.inverse();
+    const Eigen::Matrix3d R_bw = T_base_world.linear();
+    bool all_ok = true;
+    for (Leg leg : kAllLegs) {
+      const int i = index(leg);
+      const FootReference ref = ankleReference(leg, t, stance[i]);
+      const Eigen::Vector3d p_base = T_base_world * ref.ankle_world.p;
+      const IkResult ik = robot.leg(leg).inverse(p_base);
+      if (ik.status != IkStatus::kOk) {
+        all_ok = false;
+        continue;  // keep the last target of this leg
+      }
+      q_target[i] = ik.q;
+      const Eigen::Vector3d r = ref.ankle_world.p - body.T_world_base.translation();
+      const Eigen::Vector3d v_base =
+          R_bw * (ref.ankle_world.v - body.v_world_base - body.w_world_base.cross(r));
+      const Eigen::Matrix3d J = robot.leg(leg).jacobian(ik.q);
+      const Eigen::FullPivLU<Eigen::Matrix3d> lu(J);
+      dq_target[i] =
+          lu.isInvertible() ? Eigen::Vector3d(lu.solve(v_base)) : Eigen::Vector3d::Zero();
+      tau_ff[i].setZero();
+    }
+    return all_ok;
+  }
+
+  void fillKnots(double t) {
+    const std::vector<double>& times = mpc->knotTimes_s();
+    const MagnetParams& mp = robot.magnet();
+    for (size_t k = 0; k < times.size(); ++k) {
+      const double tk = t + times[k];
+      const BodyReference body = schedule.body(tk);
+      MpcKnot& knot = knots[k];
+      knot.p_world_base = body.T_world_base.translation();
+      knot.q_world_base = Eigen::Quaterniond(body.T_world_base.linear());
+      knot.v_world_base = body.v_world_base;
+      knot.w_base = body.T_world_base.linear().transpose() * body.w_world_base;
+      knot.gravity_world = gravity;
+      const Eigen::Isometry3d T_base_world = body.T_world_base.inverse();
+      for (Leg leg : kAllLegs) {
+        const int i = index(leg);
+        // Now: the controller's own contact state; later: the schedule's.
+        const bool stance_k = k == 0 ? stance[i] : schedule.inStance(leg, tk);
+        const FootReference ref = ankleReference(leg, tk, stance_k && stance[i]);
+        MpcLegReference& lr = knot.legs[i];
+        lr.stance = stance_k;
+        lr.n_world = ref.n_world;
+        lr.p_world_foot = ref.ankle_world.p - footLength() * ref.n_world;
+        lr.v_world_foot = ref.ankle_world.v;
+        lr.friction_coefficient = mp.friction_coefficient();
+        // Adhesion the magnet will have then, by the commands sent and planned.
+        double adhesion = 0.0;
+        if (stance_k) {
+          if (stance[i]) {
+            adhesion = allowedAdhesion(leg, tk, ref.quality);
+            // A release planned within the horizon.
+            const GaitPhase& p = schedule.phases()[phase];
+            if (p.type == PhaseType::kShift && schedule.plan().steps[p.step].leg == leg &&
+                tk >= schedule.magnetOffTime_s(p.step) + mp.switch_off_s) {
+              adhesion = 0.0;
+            }
+          } else {
+            // Lands later in the horizon: full force two pulses after its touchdown.
+            const double since = ref.since_touchdown_s;
+            adhesion = since >= mp.pulses_for_full_force * mp.switch_on_s
+                           ? mp.normal_hold_N * ref.quality / config.adhesion_safety_factor
+                           : 0.0;
+          }
+        }
+        lr.adhesion_N = adhesion;
+        lr.recent_touchdown =
+            stance_k && ref.since_touchdown_s < mp.pulses_for_full_force * mp.switch_on_s;
+        const IkResult ik = robot.leg(leg).inverse(T_base_world * ref.ankle_world.p);
+        for (int j = 0; j < kJointsPerLeg; ++j) {
+          knot.q_joints[jointIndex(leg, j)] =
+              ik.status == IkStatus::kOk ? ik.q[j] : telemetry.estimate.q_legs[i][j];
+        }
+      }
+    }
+  }
+
+  void mpcTargets(double t, const RobotMeasurement& m) {
+    telemetry.mpc_solved_this_tick = false;
+    if (t - last_solve_s >= config.mpc_period_s - 1e-9) {
+      fillKnots(t);
+      MpcState x0;
+      x0.p_world_base = telemetry.estimate.T_world_base.translation();
+      x0.q_world_base = Eigen::Quaterniond(telemetry.estimate.T_world_base.linear());
+      x0.v_world_base = telemetry.estimate.v_world_base;
+      x0.w_base = telemetry.estimate.w_base;
+      for (int i = 0; i < kNumJoints; ++i) x0.q_joints[i] = m.joints[i].position_rad;
+      const double elapsed = have_solution ? t - last_solve_s : -1.0;
+      const MpcSolution& sol = mpc->solve(x0, knots, elapsed);
+      last_solve_s = t;
+      telemetry.mpc_solved_this_tick = true;
+      telemetry.mpc_solve_ms = sol.solve_time_ms;
+      telemetry.mpc_iterations = sol.iterations;
+      telemetry.mpc_failed = !isFresh(sol.status);
+      if (sol.status == MpcStatus::kFailedNoPrevious) {
+        ++consecutive_failures;
+      } else if (!isFresh(sol.status)) {
+        ++consecutive_failures;
+      } else {
+        consecutive_failures = 0;
+      }
+      if (consecutive_failures >= config.max_consecutive_solver_failures ||
+          sol.status == MpcStatus::kFailedNoPrevious) {
+        enterHold(HoldReason::kSolverFailure, m);
+        return;
+      }
+      for (Leg leg : kAllLegs) {
+        const int i = index(leg);
+        for (int j = 0; j < kJointsPerLeg; ++j) {
+          q_at_solve[i][j] = x0.q_joints[jointIndex(leg, j)];
+          dq_solution[i][j] = sol.dq_joints[jointIndex(leg, j)];
+          tau_ff[i][j] = stance[i] ? sol.tau_joints[jointIndex(leg, j)] : 0.0;
+        }
+        telemetry.f_world_planned[i] = sol.f_world_foot[i];
+      }
+      solution_time_s = t;
+      have_solution = true;
+    }
+    // Between solves the set-point follows the solution's joint velocity.
+    const double dt = t - solution_time_s + config.tick_period_s;
+    for (Leg leg : kAllLegs) {
+      const int i = index(leg);
+      q_target[i] = q_at_solve[i] + dq_solution[i] * dt;
+      dq_target[i] = dq_solution[i];
+    }
+  }
+
+  void writeCommand(RobotCommand* cmd) {
+    for (Leg leg : kAllLegs) {
+      const int i = index(leg);
+      const bool st = holding || stance[i];
+      for (int j = 0; j < kJointsPerLeg; ++j) {
+        JointCommand& jc = cmd->joints[jointIndex(leg, j)];
+        jc.position_rad = holding ? q_hold[i][j] : q_target[i][j];
+        jc.velocity_rad_s = holding ? 0.0 : dq_target[i][j];
+        jc.torque_ff_Nm = tau_ff[i][j];
+        jc.kp_Nm_per_rad = st ? config.kp_stance_Nm_per_rad : config.kp_swing_Nm_per_rad;
+        jc.kd_Nm_s_per_rad = st ? config.kd_stance_Nm_s_per_rad : config.kd_swing_Nm_s_per_rad;
+      }
+      cmd->magnets[i] = pending_magnet[i];
+      pending_magnet[i] = MagnetCommand::kKeep;
+    }
+  }
+};
+
+CrawlController::CrawlController(const RobotModel& robot, const FootholdPlan& plan,
+                                 const CrawlControllerConfig& config,
+                                 const Eigen::Vector3d& gravity_world)
+    : impl_(std::make_unique<Impl>(robot, plan, config, gravity_world)) {}
+
+CrawlController::~CrawlController() = default;
+
+void CrawlController::start(const RobotMeasurement& m) {
+  Impl& d = *impl_;
+  // Re-time the schedule to start now.
+  d.schedule = GaitSchedule(d.schedule.plan(), d.robot, d.config.gait, d.gravity, m.time_s);
+  std::array<Eigen::Vector3d, kNumLegs> ankles;
+  const PlanStance& s0 = d.schedule.plan().stances.front();
+  for (Leg leg : kAllLegs) {
+    const Foothold& f = s0.feet[index(leg)];
+    ankles[index(leg)] = f.p_world + d.footLength() * f.n_world.normalized();
+    d.q_target[index(leg)] = s0.q[index(leg)];
+    d.magnets[index(leg)] = MagnetTrack{};
+  }
+  d.estimator.reset(ankles);
+  d.telemetry.estimate = d.estimator.update(m, d.stance);
+  d.phase = 0;
+  d.holding = false;
+  d.telemetry.mode = ControllerMode::kWalking;
+  d.telemetry.hold_reason = HoldReason::kNone;
+  if (d.mpc) d.mpc->reset();
+  d.have_solution = false;
+  d.last_solve_s = -1e9;
+}
+
+const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
+                                                   const HardwareStatus& status,
+                                                   RobotCommand* command) {
+  Impl& d = *impl_;
+  const double t = m.time_s;
+  ControllerTelemetry& tel = d.telemetry;
+  tel.time_s = t;
+  tel.hardware_fault = status.fault;
+  tel.mpc_solved_this_tick = false;
+  if (!status.ok()) d.enterHold(HoldReason::kHardwareFault, m);
+  for (Leg leg : kAllLegs) {
+    if (m.magnets[index(leg)].state == MagnetState::kFault) {
+      d.enterHold(HoldReason::kHardwareFault, m);
+    }
+  }
+  tel.estimate = d.estimator.update(m, d.stance);
+  if (!d.holding && tel.mode == ControllerMode::kWalking) d.advance(t, m);
+  tel.phase = d.phase;
+  tel.stance = d.stance;
+  tel.reference = d.schedule.body(t);
+  if (!d.holding) {
+    if (d.config.source == JointTargetSource::kMpc) {
+      d.mpcTargets(t, m);
+      if (!d.holding && !d.have_solution) d.ikTargets(tel.reference, t);
+    } else if (!d.ikTargets(tel.reference, t)) {
+      // A leg's reference is out of reach: keep its last target; tolerated for a few ticks.
+    }
+  }
+  d.writeCommand(command);
+  return tel;
+}
+
+void CrawlController::hold(HoldReason reason) {
+  Impl& d = *impl_;
+  if (d.holding) return;
+  d.holding = true;
+  d.telemetry.mode = ControllerMode::kHolding;
+  d.telemetry.hold_reason = reason;
+  d.q_hold = d.telemetry.estimate.q_legs;
+}
+
+const GaitSchedule& CrawlController::schedule() const { return impl_->schedule; }
+const ControllerTelemetry& CrawlController::telemetry() const { return impl_->telemetry; }
+
+}  // namespace ferroclimb
