@@ -32,6 +32,20 @@ const char* toString(HardwareFault fault) {
       return "magnet_fault";
     case HardwareFault::kNotConnected:
       return "not_connected";
+    case HardwareFault::kCommandRefused:
+      return "command_refused";
+  }
+  return "unknown";
+}
+
+const char* toString(HardwareDeviceKind kind) {
+  switch (kind) {
+    case HardwareDeviceKind::kBus:
+      return "bus";
+    case HardwareDeviceKind::kJoint:
+      return "joint";
+    case HardwareDeviceKind::kMagnet:
+      return "magnet";
   }
   return "unknown";
 }

@@ -68,6 +68,8 @@ class TransferReassembler {
 
   enum class Result : std::uint8_t { kIncomplete, kComplete, kRejected };
 
+  /// A reassembler that accepts nothing (source node 0); assign a configured one.
+  TransferReassembler() : TransferReassembler(0, 0, 0) {}
   TransferReassembler(std::uint16_t data_type_id, std::uint64_t data_type_signature,
                       int source_node_id);
 

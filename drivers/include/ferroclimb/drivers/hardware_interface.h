@@ -60,14 +60,27 @@ enum class HardwareFault : std::uint8_t {
   kDeviceError,   ///< a device reported an error (over-temperature, over-current, …)
   kMagnetFault,   ///< an EPM driver reported a failed switch
   kNotConnected,  ///< the transport is down
+  /// A command was not sent because sending it now is unsafe: a magnet release while the bus is
+  /// unverified, or a non-finite set-point.
+  kCommandRefused,
 };
 const char* toString(HardwareFault fault);
+
+/// What HardwareStatus::device counts.
+enum class HardwareDeviceKind : std::uint8_t {
+  kBus,     ///< the whole bus or transport (device = -1)
+  kJoint,   ///< device = joint index 0..11
+  kMagnet,  ///< device = magnet (leg) index 0..3
+};
+const char* toString(HardwareDeviceKind kind);
 
 struct HardwareStatus {
   HardwareFault fault = HardwareFault::kNone;
   /// Joint index (0..11) or magnet (leg) index the fault concerns, -1 if none or the whole bus.
   int device = -1;
   bool ok() const { return fault == HardwareFault::kNone; }
+  /// Whether `device` is a joint or a magnet (joint 2 and magnet 2 are different devices).
+  HardwareDeviceKind device_kind = HardwareDeviceKind::kBus;
 };
 
 struct RobotMeasurement {
