@@ -38,9 +38,9 @@ struct MpcWeights {
   double joint_position = 2.0e1;
   double contact_force = 2.0e-2;  ///< deviation from the target spreading the weight over stances
   double joint_velocity = 2.0;
-  double stance_foot = 1.0e7;  ///< stance ankle off its foothold
-  double swing_foot = 1.0e5;   ///< swing ankle off its trajectory
-  double swing_force = 1.0e3;  ///< any force on a swing foot
+  double stance_foot = 1.0e7;    ///< stance ankle off its foothold
+  double swing_foot = 1.0e5;     ///< swing ankle off its trajectory
+  double swing_force = 1.0e3;    ///< any force on a swing foot
   double terminal_factor = 5.0;  ///< terminal state weights = factor × stage weights (× 1 s)
   /// Dynamics defects are penalties (multiple shooting in least squares); they are not scaled
   /// with dt.
@@ -53,10 +53,10 @@ struct MpcWeights {
 
 /// Relaxed barriers: quadratic in the violation of (inequality − margin), zero inside.
 struct MpcBarriers {
-  double force_weight = 1.0e3;     ///< friction cone, pull, touchdown force, per N²
-  double force_margin_N = 2.0;     ///< kept from the cone, pull and touchdown bounds
+  double force_weight = 1.0e3;        ///< friction cone, pull, touchdown force, per N²
+  double force_margin_N = 2.0;        ///< kept from the cone, pull and touchdown bounds
   double friction_smoothing_N = 1.0;  ///< ε in sqrt(|f_t|² + ε²)
-  double torque_weight = 1.0e3;    ///< per (N·m)²
+  double torque_weight = 1.0e3;       ///< per (N·m)²
   double torque_margin_Nm = 2.0;
   double joint_speed_weight = 1.0e4;  ///< per (rad/s)²
   double joint_speed_margin_rad_s = 0.5;
@@ -145,11 +145,11 @@ struct MpcViolation {
   double stance_foot_error_m = 0.0;  ///< stance ankle off its foothold
   double swing_foot_error_m = 0.0;   ///< swing ankle off its trajectory
   double swing_force_N = 0.0;
-  double friction_cone_N = 0.0;  ///< max(0, |f_t| − μ(f_n + F_mag))
-  double pull_N = 0.0;           ///< max(0, −f_n − F_mag)
-  double touchdown_force_N = 0.0;  ///< max(0, F_min − f_n) on touchdown knots
-  double joint_torque_Nm = 0.0;    ///< beyond the torque limit
-  double joint_speed_rad_s = 0.0;  ///< beyond the speed limit
+  double friction_cone_N = 0.0;     ///< max(0, |f_t| − μ(f_n + F_mag))
+  double pull_N = 0.0;              ///< max(0, −f_n − F_mag)
+  double touchdown_force_N = 0.0;   ///< max(0, F_min − f_n) on touchdown knots
+  double joint_torque_Nm = 0.0;     ///< beyond the torque limit
+  double joint_speed_rad_s = 0.0;   ///< beyond the speed limit
   double joint_position_rad = 0.0;  ///< beyond the joint range
 };
 
@@ -163,7 +163,7 @@ struct MpcSolution {
   std::array<double, kNumJoints> q_joints_next{};  ///< joint positions predicted at knot 1
   std::vector<MpcState> predicted;                 ///< the state at every knot
   double solve_time_ms = 0.0;
-  double cost = 0.0;  ///< after the solve (of the returned trajectory)
+  double cost = 0.0;          ///< after the solve (of the returned trajectory)
   double initial_cost = 0.0;  ///< of the warm start
   int iterations = 0;
   MpcViolation violation;
