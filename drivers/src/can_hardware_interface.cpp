@@ -60,7 +60,8 @@ const char* errorBitsText(std::uint8_t bits) {
 
 void checkNodeId(int id, const std::string& field) {
   if (id < 1 || id > 127) {
-    throw InputError("CanHardwareConfig." + field + " must be in 1..127, got " + std::to_string(id));
+    throw InputError("CanHardwareConfig." + field + " must be in 1..127, got " +
+                     std::to_string(id));
   }
 }
 
@@ -146,9 +147,9 @@ CanHardwareInterface::CanHardwareInterface(CanTransport& transport, const Clock&
     MagnetChannel& magnet = magnets_[leg];
     magnet.node_id = config.epm_node_ids[leg];
     magnet.hardpoint_id = config.hardpoint_ids[leg];
-    magnet.reassembler = dronecan::TransferReassembler(
-        static_cast<std::uint16_t>(config.magnet.dronecan_status_id), hardpoint::kStatusSignature,
-        magnet.node_id);
+    magnet.reassembler =
+        dronecan::TransferReassembler(static_cast<std::uint16_t>(config.magnet.dronecan_status_id),
+                                      hardpoint::kStatusSignature, magnet.node_id);
     magnet.measurement.state = MagnetState::kFault;
     magnet.measurement.pulses = 0;
     magnet.measurement.age_s = kInfinity;

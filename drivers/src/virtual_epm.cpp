@@ -33,8 +33,9 @@ VirtualEpm::VirtualEpm(CanTransport& transport, const Clock& clock, const Virtua
   const MagnetParams& m = params.magnet;
   if (!(m.switch_on_s > 0.0) || !(m.switch_off_s > 0.0) || !(m.status_period_s > 0.0) ||
       m.pulses_for_full_force < 1) {
-    fail("magnet: switch_on_s, switch_off_s, status_period_s must be > 0 and "
-         "pulses_for_full_force >= 1");
+    fail(
+        "magnet: switch_on_s, switch_off_s, status_period_s must be > 0 and "
+        "pulses_for_full_force >= 1");
   }
   if (m.dronecan_command_id < 0 || m.dronecan_command_id > 0xFFFF || m.dronecan_status_id < 0 ||
       m.dronecan_status_id > 0xFFFF) {

@@ -70,7 +70,12 @@ void VirtualJointMotor::integrate(double dt_s) {
 }
 
 void VirtualJointMotor::sendState() {
-  if (silent_) return;
+  if (silent_) {  // the frame is lost on the way: the motor counts it as sent
+    state_sequence_ =
+        static_cast<std::uint8_t>((state_sequence_ + 1) % joint_protocol::kSequenceModulo);
+    command_gap_pending_ = false;
+    return;
+  }
   joint_protocol::StateFrame state;
   state.node_id = params_.node_id;
   state.sequence = state_sequence_;
@@ -86,7 +91,8 @@ void VirtualJointMotor::sendState() {
   CanFrame frame;
   if (!joint_protocol::encodeState(state, &frame).ok()) return;
   if (transport_.send(frame) == CanIo::kOk) {
-    state_sequence_ = static_cast<std::uint8_t>((state_sequence_ + 1) % joint_protocol::kSequenceModulo);
+    state_sequence_ =
+        static_cast<std::uint8_t>((state_sequence_ + 1) % joint_protocol::kSequenceModulo);
     command_gap_pending_ = false;
   }
 }
@@ -119,8 +125,7 @@ void VirtualJointMotor::tick() {
       continue;
     }
     if (has_command_sequence_ &&
-        command.sequence !=
-            (last_command_sequence_ + 1) % joint_protocol::kSequenceModulo) {
+        command.sequence != (last_command_sequence_ + 1) % joint_protocol::kSequenceModulo) {
       command_gap_pending_ = true;
       ++command_gaps_seen_;
     }

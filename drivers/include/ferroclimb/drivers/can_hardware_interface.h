@@ -28,7 +28,7 @@ struct CanHardwareConfig {
   /// A motor that was commanded (or asked) and has sent no state frame for this long is reported.
   /// Must exceed the controller's write period plus the motor's answer time.
   double joint_timeout_s = 0.02;
-  int dronecan_node_id = 10;       ///< this computer's DroneCAN node id, 1..127
+  int dronecan_node_id = 10;        ///< this computer's DroneCAN node id, 1..127
   int magnet_command_priority = 8;  ///< DroneCAN priority of hardpoint Commands, 0..31
   /// DroneCAN node id and hardpoint id of each leg's EPM driver, [leg].
   std::array<int, kNumLegs> epm_node_ids = {20, 21, 22, 23};

@@ -17,9 +17,9 @@
 namespace ferroclimb {
 
 struct VirtualEpmParams {
-  int node_id = 20;       ///< DroneCAN node id, 1..127
-  int hardpoint_id = 0;   ///< which hardpoint Command it obeys, 0..255
-  int priority = 16;      ///< of its Status transfers, 0..31
+  int node_id = 20;      ///< DroneCAN node id, 1..127
+  int hardpoint_id = 0;  ///< which hardpoint Command it obeys, 0..255
+  int priority = 16;     ///< of its Status transfers, 0..31
   bool status_on_change = true;
   MagnetState initial_state = MagnetState::kOff;  ///< kOff or kOn (the EPM keeps its state)
   MagnetParams magnet;

@@ -38,7 +38,8 @@ class VirtualJointMotor {
 
   /// External torque on the joint (gravity, contact), N·m.
   void setLoadTorque(double torque_Nm) { load_torque_Nm_ = torque_Nm; }
-  /// A silent motor receives and runs but sends nothing (a broken wire, a dead transceiver).
+  /// A silent motor receives and runs, but its state frames never reach the bus (a broken wire, a
+  /// dead transceiver); it still counts them, so its sequence jumps when it is heard again.
   void setSilent(bool silent) { silent_ = silent; }
   /// Error bits (joint_protocol::kOverTemperature, ...) to report from now on.
   void setErrorBits(std::uint8_t bits) { error_bits_ = bits; }
