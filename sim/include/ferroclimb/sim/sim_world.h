@@ -1,0 +1,169 @@
+#pragma once
+// SimWorld: the robot on a scene in MuJoCo, behind the same HardwareInterface as the real robot.
+// The MuJoCo model is generated in code from the Scene (every solid, floors included, as a static
+// box or cylinder) and the RobotModel (body, 12 actuated hinges with the geometry of LegKinematics,
+// the passive 3-DOF ankles with centring springs, flat magnet pads). Every physics step runs the
+// joints' motor-controller PIDs (torque and speed limits of the actuators) and the EPM model of
+// each foot (switching times, pulses, adhesion scaled by material and condition), applied as MuJoCo
+// adhesion actuators. docs/SIMULATION.md explains the model and its parameters.
+
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "ferroclimb/core/legs.h"
+#include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/datasets/scene.h"
+#include "ferroclimb/drivers/hardware_interface.h"
+
+namespace ferroclimb {
+
+/// Simulation parameters: time step, payload, sensor noise and the contact model. The defaults are
+/// the ones docs/SIMULATION.md justifies; every value is checked by SimWorld (InputError).
+struct SimConfig {
+  /// Physics step; the joint PIDs and the EPM models run every step. The stiff pad contact needs
+  /// ≤ 2 ms; 1 ms costs twice the computing time.
+  double physics_dt_s = 0.002;
+  /// Extra mass fixed to the body as a point mass (the published 7.5 kg payload runs).
+  double payload_kg = 0.0;
+  Eigen::Vector3d payload_position_base = Eigen::Vector3d(0.0, 0.0, 0.08);
+
+  /// White Gaussian noise (standard deviations) on what read() reports; 0 = noise-free. Truth is
+  /// never noisy.
+  double imu_gyro_noise_rad_s = 0.0;
+  double imu_accel_noise_m_s2 = 0.0;
+  double imu_orientation_noise_rad = 0.0;  ///< small random rotation of the reported orientation
+  double joint_position_noise_rad = 0.0;
+  double joint_velocity_noise_rad_s = 0.0;
+  double joint_torque_noise_Nm = 0.0;
+  std::uint64_t seed = 1;
+
+  /// Period of the EPM drivers' status messages: read() reports each magnet's state as of its
+  /// last status, with its age. < 0: MagnetParams::status_period_s (the real driver's 0.5 s);
+  /// 0: the current state on every read.
+  double magnet_status_period_s = -1.0;
+
+  /// Gains of the posture reset() settles in and holds until the first write().
+  double hold_kp_Nm_per_rad = 150.0;
+  double hold_kd_Nm_s_per_rad = 3.0;
+  /// Simulated time reset() lets the robot settle on its feet; the clock restarts at 0 after it.
+  double settle_s = 1.0;
+
+  /// Pad contact: direct stiffness and damping of MuJoCo's soft contact (solref = -k, -b), per unit
+  /// of acceleration; stiff enough that 280 N of adhesion neither sinks the pad into the steel nor
+  /// keeps friction from building up.
+  double contact_stiffness = 50000.0;
+  double contact_damping = 450.0;
+  /// MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones): 1 lets a wall
+  /// foot creep ≈ 4 mm/s under its share of the weight, 10 about 0.4 mm/s at no extra cost.
+  double friction_impratio = 10.0;
+  /// Distance below which the magnet already pulls (MuJoCo margin and gap of the pad): the air gap
+  /// the EPM bridges just before touch-down.
+  double magnet_reach_m = 0.004;
+  /// Magnet pad: a square plate, half side and half thickness.
+  double pad_half_size_m = 0.03;
+  double pad_half_thickness_m = 0.004;
+  /// Rotor inertia reflected through the 18:1 gearbox (maxon DT 50 M rotor ≈ 1.1e-5 kg m² × 18²).
+  double joint_armature_kg_m2 = 0.0035;
+  /// Viscous damping of the passive ankle joints (the centring springs come from the robot model).
+  double ankle_damping_Nm_s_per_rad = 0.01;
+};
+
+/// Ground truth of one foot, world frame.
+struct FootTruth {
+  Eigen::Vector3d p_world_foot = Eigen::Vector3d::Zero();   ///< magnet face centre
+  Eigen::Vector3d p_world_ankle = Eigen::Vector3d::Zero();  ///< ankle centre (LegKinematics)
+  /// The pad touches a scene solid (a contact at most 0.5 mm from touching or penetrating).
+  bool in_contact = false;
+  int solid_index = -1;  ///< Scene::solids index of the solid touched, -1 none
+  /// Surface normal out of the steel at the contact (zero when not in contact).
+  Eigen::Vector3d n_world = Eigen::Vector3d::Zero();
+  /// Total force the surface exerts on the foot: contact forces plus the magnet's attraction, N.
+  Eigen::Vector3d f_world_contact = Eigen::Vector3d::Zero();
+  /// How hard the magnet is being pulled off: attraction minus the contact's normal push, ≥ 0, N.
+  double normal_pull_N = 0.0;
+  double tangential_N = 0.0;  ///< shear magnitude at the contact, N
+  /// What the magnet holds here now: normal_hold_N × EPM force fraction × material × condition, N.
+  double adhesion_capacity_N = 0.0;
+  MagnetState magnet_state = MagnetState::kOff;
+  int pulses = 0;           ///< pulses fired in the current switch-on cycle
+  int pulses_on_steel = 0;  ///< of those, the ones that completed with the face on steel
+};
+
+struct SimTruth {
+  double time_s = 0.0;
+  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d v_world_base = Eigen::Vector3d::Zero();  ///< base origin velocity
+  Eigen::Vector3d w_world_base = Eigen::Vector3d::Zero();  ///< body angular velocity, world axes
+  std::array<FootTruth, kNumLegs> feet{};
+  std::array<double, kNumJoints> q{}, dq{};
+  std::array<double, kNumJoints> tau{};  ///< torque each motor applied in the last step, N·m
+  /// The body, an actuator or a leg link (anything but a magnet pad) touches the structure.
+  bool body_contact = false;
+};
+
+class SimWorld {
+ public:
+  /// Builds the MuJoCo model of `robot` on `scene`. InputError on a bad configuration or scene
+  /// (naming the value or solid). The robot starts in the scene's first stance (reset()).
+  SimWorld(const Scene& scene, const RobotModel& robot, const SimConfig& config = SimConfig());
+  ~SimWorld();
+  SimWorld(const SimWorld&) = delete;
+  SimWorld& operator=(const SimWorld&) = delete;
+
+  /// Places the robot at a stance: each leg's IK onto its foothold (stance.feet_world, or the
+  /// nominal foot projected along -z_base onto the structure below the base), feet flat on the
+  /// surface, magnets fully on, then lets it settle for SimConfig::settle_s holding that posture
+  /// (SimConfig::hold_kp/kd) and restarts the clock at 0. InputError naming the stance and the leg
+  /// when a foothold is off the structure or out of reach.
+  void reset(const SceneStance& stance);
+  /// reset() to the scene stance of that name; InputError if there is none.
+  void reset(const std::string& stance_name);
+
+  /// The robot as the controller sees it: read()/write() like the real robot.
+  HardwareInterface& hardware();
+
+  /// Advances physics by duration_s (≥ 0): as many physics steps as bring the clock to the
+  /// requested time (the remainder carries over to the next call). RunError if the physics
+  /// diverges.
+  void step(double duration_s);
+  /// One physics step.
+  void stepOnce();
+  double time_s() const;
+  double physicsDt_s() const;
+
+  SimTruth truth() const;
+  /// The robot has fallen off the structure (latched until the next reset()): no foot touches the
+  /// structure, or the base is more than 0.5 m from the centroid of the feet that do, or anything
+  /// but a magnet pad touches the structure.
+  bool fell() const;
+  /// Why fell() became true ("no foot in contact", …), empty while it is false.
+  const std::string& fallReason() const;
+
+  /// An external force on a foot, applied at its magnet face, held until changed (tests,
+  /// disturbances). Zero removes it.
+  void setFootForce(Leg leg, const Eigen::Vector3d& f_world_N);
+
+  /// Places the robot kinematically, without physics or settling: base pose, joint angles
+  /// ([3 * leg + j]), each foot's ankle turned so the face lies flat on a surface of normal
+  /// n_world[leg] (as far as the ankle's ±tilt limits allow). Velocities zero. For checking the
+  /// model against LegKinematics.
+  void setConfiguration(const Eigen::Isometry3d& T_world_base,
+                        const std::array<double, kNumJoints>& q,
+                        const std::array<Eigen::Vector3d, kNumLegs>& n_world);
+
+  /// Mass, centre of mass and inertia (about the CoM, base axes) of the whole MuJoCo robot in its
+  /// current configuration, payload included: comparable with RobotModel::rigidBody().
+  RigidBodyProperties rigidBody() const;
+
+  /// The generated MJCF, for debugging (load it in MuJoCo's viewer).
+  std::string modelXml() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ferroclimb
