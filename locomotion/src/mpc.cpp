@@ -51,9 +51,9 @@ namespace {
 
 using namespace mpc;  // NOLINT: the part's private vocabulary
 using Clock = std::chrono::steady_clock;
-using StateManifold = ceres::ProductManifold<ceres::EuclideanManifold<3>,
-                                             ceres::EigenQuaternionManifold,
-                                             ceres::EuclideanManifold<18>>;
+using StateManifold =
+    ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::EigenQuaternionManifold,
+                           ceres::EuclideanManifold<18>>;
 
 void requirePositive(double v, const char* name) {
   if (!(v > 0.0) || !std::isfinite(v)) {
@@ -86,16 +86,15 @@ const MpcConfig& validated(const MpcConfig& c) {
   }
   const MpcWeights& w = c.weights;
   for (double v : {w.base_position, w.base_orientation, w.base_velocity, w.base_angular_velocity,
-                   w.joint_position, w.contact_force, w.joint_velocity, w.stance_foot,
-                   w.swing_foot, w.swing_force, w.terminal_factor, w.dynamics_position,
-                   w.dynamics_orientation, w.dynamics_velocity, w.dynamics_angular_velocity,
-                   w.dynamics_joint}) {
+                   w.joint_position, w.contact_force, w.joint_velocity, w.stance_foot, w.swing_foot,
+                   w.swing_force, w.terminal_factor, w.dynamics_position, w.dynamics_orientation,
+                   w.dynamics_velocity, w.dynamics_angular_velocity, w.dynamics_joint}) {
     requireNonNegative(v, "weights");
   }
   const MpcBarriers& b = c.barriers;
-  for (double v : {b.force_weight, b.force_margin_N, b.torque_weight, b.torque_margin_Nm,
-                   b.joint_speed_weight, b.joint_speed_margin_rad_s, b.joint_position_weight,
-                   b.joint_position_margin_rad}) {
+  for (double v :
+       {b.force_weight, b.force_margin_N, b.torque_weight, b.torque_margin_Nm, b.joint_speed_weight,
+        b.joint_speed_margin_rad_s, b.joint_position_weight, b.joint_position_margin_rad}) {
     requireNonNegative(v, "barriers");
   }
   requirePositive(b.friction_smoothing_N, "barriers.friction_smoothing_N");
@@ -275,8 +274,7 @@ class Mpc::Impl {
       solution_.status = MpcStatus::kFailedNoPrevious;
       holdReference(x0, reference);
     }
-    solution_.solve_time_ms =
-        1e3 * std::chrono::duration<double>(Clock::now() - start).count();
+    solution_.solve_time_ms = 1e3 * std::chrono::duration<double>(Clock::now() - start).count();
     return solution_;
   }
 
@@ -319,7 +317,8 @@ class Mpc::Impl {
     const bool analytic = config_.backend == MpcBackend::kStructuredAnalytic ||
                           config_.backend == MpcBackend::kCeresTunedAnalytic;
     auto compare = [&](const ceres::CostFunction& a, const ceres::CostFunction& b,
-                       const std::vector<const double*>& params, const std::vector<bool>& is_state) {
+                       const std::vector<const double*>& params,
+                       const std::vector<bool>& is_state) {
       const int rows = a.num_residuals();
       std::vector<double> ra(rows), rb(rows);
       std::vector<std::vector<double>> ja, jb;
@@ -435,8 +434,8 @@ class Mpc::Impl {
     std::array<Eigen::Vector3d, kNumLegs> q_legs;
     Eigen::Vector3d n_mean = Eigen::Vector3d::Zero();
     for (int i = 0; i < kNumLegs; ++i) {
-      q_legs[i] = Eigen::Vector3d(ref.q_joints[3 * i], ref.q_joints[3 * i + 1],
-                                  ref.q_joints[3 * i + 2]);
+      q_legs[i] =
+          Eigen::Vector3d(ref.q_joints[3 * i], ref.q_joints[3 * i + 1], ref.q_joints[3 * i + 2]);
       n_mean += R_ref.transpose() * ref.legs[i].n_world.normalized();
     }
     if (n_mean.norm() < 1e-6) n_mean = Eigen::Vector3d::UnitZ();
@@ -455,9 +454,9 @@ class Mpc::Impl {
     for (int j = 0; j < kNumJoints; ++j) k.qj_ref[j] = ref.q_joints[j];
     int stances = 0;
     for (const MpcLegReference& leg : ref.legs) stances += leg.stance ? 1 : 0;
-    const Eigen::Vector3d f_share =
-        stances > 0 ? Eigen::Vector3d(-k.mass_kg * ref.gravity_world / stances)
-                    : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d f_share = stances > 0
+                                        ? Eigen::Vector3d(-k.mass_kg * ref.gravity_world / stances)
+                                        : Eigen::Vector3d::Zero();
     for (int i = 0; i < kNumLegs; ++i) {
       const MpcLegReference& r = ref.legs[i];
       KnotLeg& leg = k.legs[i];
@@ -575,8 +574,7 @@ class Mpc::Impl {
       for (int i = 0; i < kNumLegs; ++i) {
         const KnotLeg& leg = kd.legs[i];
         const double* qi = x[k].data() + kJ + 3 * i;
-        const Eigen::Vector3d ankle =
-            x[k].segment<3>(kP) + R * ankleBase(model_.legs[i], qi);
+        const Eigen::Vector3d ankle = x[k].segment<3>(kP) + R * ankleBase(model_.legs[i], qi);
         const double e = (ankle - leg.p_world_ankle_target).norm();
         if (leg.stance) {
           v.stance_foot_error_m = std::max(v.stance_foot_error_m, e);
@@ -602,17 +600,16 @@ class Mpc::Impl {
         const JointLimits& lim = robot_.leg(static_cast<Leg>(i)).geometry().limits;
         for (int j = 0; j < 3; ++j) {
           v.joint_torque_Nm = std::max(v.joint_torque_Nm, std::abs(tau[j]) - lim.max_torque_Nm[j]);
-          v.joint_speed_rad_s =
-              std::max(v.joint_speed_rad_s, std::abs(u[k][kUDq + 3 * i + j]) -
-                                                lim.max_speed_rad_s[j]);
+          v.joint_speed_rad_s = std::max(v.joint_speed_rad_s,
+                                         std::abs(u[k][kUDq + 3 * i + j]) - lim.max_speed_rad_s[j]);
         }
       }
       for (int i = 0; i < kNumLegs; ++i) {
         const JointLimits& lim = robot_.leg(static_cast<Leg>(i)).geometry().limits;
         for (int j = 0; j < 3; ++j) {
           const double q = x[k][kJ + 3 * i + j];
-          v.joint_position_rad = std::max(
-              v.joint_position_rad, std::max(q - lim.upper_rad[j], lim.lower_rad[j] - q));
+          v.joint_position_rad =
+              std::max(v.joint_position_rad, std::max(q - lim.upper_rad[j], lim.lower_rad[j] - q));
         }
       }
     }

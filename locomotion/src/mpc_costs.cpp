@@ -52,8 +52,8 @@ Mat3 legTorqueJointJacobian(const LegParams& leg, const double* q, const Vec3d& 
 
 /// Writes the tangent Jacobian `J_tan` (rows × 24) of a state block as the ambient one (rows × 25).
 template <int Rows>
-void tangentToAmbient(const Eigen::Matrix<double, Rows, kStateTangentSize>& J_tan,
-                      const double* x, double* out) {
+void tangentToAmbient(const Eigen::Matrix<double, Rows, kStateTangentSize>& J_tan, const double* x,
+                      double* out) {
   Eigen::Map<Eigen::Matrix<double, Rows, kStateSize, Eigen::RowMajor>> J(out);
   const Eigen::Matrix<double, 4, 3> P = quaternionPlusJacobian(x + kQuat);
   J.template middleCols<3>(kP) = J_tan.template middleCols<3>(kTP);
@@ -192,13 +192,14 @@ void knotJacobians(const ModelParams& model, const KnotData& k, const double* x,
   using KnotTangent = Eigen::Matrix<double, kKnotRows, kStateTangentSize>;
   KnotTangent Jx = KnotTangent::Zero();
   Eigen::Map<Eigen::Matrix<double, kKnotRows, kInputSize, Eigen::RowMajor>> Ju(jac_u, kKnotRows,
-                                                                                kInputSize);
+                                                                               kInputSize);
   const bool want_u = jac_u != nullptr && u != nullptr;
   if (want_u) Ju.setZero();
   const Mat3 R = quatToMatrix(x + kQuat);
   const Mat3 I3 = Mat3::Identity();
   Jx.block<3, 3>(kRowTrack + kTP, kTP) = k.s_p * I3;
-  Jx.block<3, 3>(kRowTrack + kTR, kTR) = k.s_r * quatErrorDerivative(x + kQuat, k.q_ref.data()).d_left_a;
+  Jx.block<3, 3>(kRowTrack + kTR, kTR) =
+      k.s_r * quatErrorDerivative(x + kQuat, k.q_ref.data()).d_left_a;
   Jx.block<3, 3>(kRowTrack + kTV, kTV) = k.s_v * I3;
   Jx.block<3, 3>(kRowTrack + kTW, kTW) = k.s_w * I3;
   for (int j = 0; j < kNumJoints; ++j) {
@@ -338,9 +339,9 @@ Eigen::Matrix<double, 4, 3> quaternionPlusJacobian(const double* q) {
 std::unique_ptr<ceres::CostFunction> makeDynamicsCost(const ModelParams* model,
                                                       const KnotData* knot, bool analytic) {
   if (analytic) return std::make_unique<DynamicsAnalytic>(model, knot);
-  return std::make_unique<
-      ceres::AutoDiffCostFunction<DynamicsFunctor, kDynamicsRows, kStateSize, kInputSize,
-                                  kStateSize>>(new DynamicsFunctor{model, knot});
+  return std::make_unique<ceres::AutoDiffCostFunction<DynamicsFunctor, kDynamicsRows, kStateSize,
+                                                      kInputSize, kStateSize>>(
+      new DynamicsFunctor{model, knot});
 }
 
 std::unique_ptr<ceres::CostFunction> makeKnotCost(const ModelParams* model, const KnotData* knot,

@@ -24,9 +24,9 @@ constexpr int kInputSize = 24;
 constexpr int kDynamicsRows = 24;
 constexpr int kKnotRows = 108;
 // Offsets in the state and its tangent.
-constexpr int kP = 0, kQuat = 3, kV = 7, kW = 10, kJ = 13;        // ambient
-constexpr int kTP = 0, kTR = 3, kTV = 6, kTW = 9, kTJ = 12;       // tangent
-constexpr int kUF = 0, kUDq = 12;                                 // input
+constexpr int kP = 0, kQuat = 3, kV = 7, kW = 10, kJ = 13;   // ambient
+constexpr int kTP = 0, kTR = 3, kTV = 6, kTW = 9, kTJ = 12;  // tangent
+constexpr int kUF = 0, kUDq = 12;                            // input
 // Rows of the knot residual.
 constexpr int kRowTrack = 0;        // 24: state tracking, in tangent order
 constexpr int kRowForce = 24;       // 12: force tracking (target or zero in swing)
@@ -262,7 +262,8 @@ void knotResidual(const ModelParams& model, const KnotData& k, const T* x, const
   for (int i = 0; i < kNumLegs; ++i) {
     const KnotLeg& leg = k.legs[i];
     const Vec3<T> f(u[kUF + 3 * i], u[kUF + 3 * i + 1], u[kUF + 3 * i + 2]);
-    for (int j = 0; j < 3; ++j) r[kRowForce + 3 * i + j] = T(leg.s_force) * (f[j] - T(leg.f_ref[j]));
+    for (int j = 0; j < 3; ++j)
+      r[kRowForce + 3 * i + j] = T(leg.s_force) * (f[j] - T(leg.f_ref[j]));
     const Vec3<T> n = leg.n_world.cast<T>();
     const T f_n = f.dot(n);
     if (leg.s_cone > 0.0) {
@@ -274,8 +275,7 @@ void knotResidual(const ModelParams& model, const KnotData& k, const T* x, const
       r[kRowPull + i] = T(leg.s_cone) * shortfall(f_n + T(leg.adhesion_N), k.cone_margin_N);
     }
     if (leg.s_touchdown > 0.0) {
-      r[kRowTouchdown + i] =
-          T(leg.s_touchdown) * shortfall(f_n, leg.min_push_N + k.cone_margin_N);
+      r[kRowTouchdown + i] = T(leg.s_touchdown) * shortfall(f_n, leg.min_push_N + k.cone_margin_N);
     }
     const Vec3<T> tau = legTorques(model.legs[i], x + kJ + 3 * i, Vec3<T>(-(R.transpose() * f)));
     for (int j = 0; j < 3; ++j) {

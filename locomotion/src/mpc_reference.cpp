@@ -32,8 +32,8 @@ MpcStance nominalStance(const RobotModel& robot, const Eigen::Vector3d& p_world_
 }
 
 void fillStanceReference(const RobotModel& robot, const MpcStance& stance,
-                         const std::vector<double>& knot_times_s, double now_s,
-                         const MpcStep* step, std::vector<MpcKnot>* out) {
+                         const std::vector<double>& knot_times_s, double now_s, const MpcStep* step,
+                         std::vector<MpcKnot>* out) {
   if (out->size() != knot_times_s.size()) out->resize(knot_times_s.size());
   const Eigen::Matrix3d R = stance.q_world_base.toRotationMatrix();
   const auto q_nominal = robot.nominalJoints();
@@ -64,13 +64,15 @@ void fillStanceReference(const RobotModel& robot, const MpcStance& stance,
           const double d_across = 0.5 * M_PI * std::sin(M_PI * s) / duration;
           const double d_lift = step->clearance_m * M_PI * std::cos(M_PI * s) / duration;
           leg.stance = false;
-          leg.p_world_foot = stance.p_world_foot[i] + across * step->step_world + lift * stance.n_world;
+          leg.p_world_foot =
+              stance.p_world_foot[i] + across * step->step_world + lift * stance.n_world;
           leg.v_world_foot = d_across * step->step_world + d_lift * stance.n_world;
         } else if (t >= step->touch_down_s) {
           leg.p_world_foot = stance.p_world_foot[i] + step->step_world;
           leg.recent_touchdown = t < step->touch_down_s + step->touchdown_window_s;
         }
-        const Eigen::Vector3d p_base_foot = R.transpose() * (leg.p_world_foot - stance.p_world_base);
+        const Eigen::Vector3d p_base_foot =
+            R.transpose() * (leg.p_world_foot - stance.p_world_base);
         const IkResult ik =
             robot.leg(step->leg).inverseFoot(p_base_foot, R.transpose() * stance.n_world);
         if (ik.status == IkStatus::kOk) q = ik.q;

@@ -21,12 +21,12 @@ using InputVector = Eigen::Matrix<double, kInputSize, 1>;
 using TangentVector = Eigen::Matrix<double, kStateTangentSize, 1>;
 
 struct StructuredResult {
-  bool ok = false;       ///< a finite, factorisable problem
+  bool ok = false;  ///< a finite, factorisable problem
   bool converged = false;
-  int iterations = 0;    ///< steps accepted or tried
+  int iterations = 0;  ///< steps accepted or tried
   double initial_cost = 0.0;
   double final_cost = 0.0;
-  bool late = false;     ///< stopped by the time limit
+  bool late = false;  ///< stopped by the time limit
 };
 
 class StructuredSolver {

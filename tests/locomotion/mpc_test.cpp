@@ -15,6 +15,14 @@ namespace {
 
 RobotModel loadRobot() { return RobotModel::load(FERROCLIMB_SOURCE_DIR "/config/magnecko.yaml"); }
 
+// Unit tests never depend on the machine's speed: the time guard is far away (its own test sets
+// it to nothing).
+MpcConfig testConfig() {
+  MpcConfig c;
+  c.time_limit_s = 10.0;
+  return c;
+}
+
 enum class Surface { kGround, kWall, kCeiling };
 
 MpcStance stanceOn(const RobotModel& robot, Surface s, double adhesion_N = 140.0) {
@@ -40,7 +48,7 @@ struct TickRun {
 
 // Rolls the MPC's own model forward `ticks` times from the reference's first state.
 TickRun runTicks(Mpc& mpc, const RobotModel& robot, const MpcStance& stance, int ticks,
-             const MpcStep* step = nullptr, const MpcState* start = nullptr) {
+                 const MpcStep* step = nullptr, const MpcState* start = nullptr) {
   const double tick = mpc.config().tick_period_s;
   std::vector<MpcKnot> ref = stanceReference(robot, stance, mpc.knotTimes_s(), 0.0, step);
   TickRun run;
@@ -59,7 +67,7 @@ class MpcStanding : public ::testing::TestWithParam<Surface> {};
 
 TEST_P(MpcStanding, ForcesCarryTheWeightInsideConesAndLimits) {
   const RobotModel robot = loadRobot();
-  Mpc mpc(robot, MpcConfig{});
+  Mpc mpc(robot, testConfig());
   const MpcStance stance = stanceOn(robot, GetParam());
   const TickRun run = runTicks(mpc, robot, stance, 30);
   EXPECT_EQ(run.fresh, 30);
@@ -92,7 +100,7 @@ INSTANTIATE_TEST_SUITE_P(Surfaces, MpcStanding,
 
 TEST(Mpc, CeilingStanceHangsFromTheMagnetsWithinAdhesion) {
   const RobotModel robot = loadRobot();
-  Mpc mpc(robot, MpcConfig{});
+  Mpc mpc(robot, testConfig());
   const MpcStance stance = stanceOn(robot, Surface::kCeiling, 60.0);
   const TickRun run = runTicks(mpc, robot, stance, 20);
   for (int i = 0; i < kNumLegs; ++i) {
@@ -106,7 +114,7 @@ class MpcStepping : public ::testing::TestWithParam<Surface> {};
 
 TEST_P(MpcStepping, SwingFootCarriesNoForceAndFollowsItsTrajectory) {
   const RobotModel robot = loadRobot();
-  Mpc mpc(robot, MpcConfig{});
+  Mpc mpc(robot, testConfig());
   const MpcStance stance = stanceOn(robot, GetParam());
   MpcStep step;
   step.leg = Leg::kRF;
@@ -133,9 +141,9 @@ TEST_P(MpcStepping, SwingFootCarriesNoForceAndFollowsItsTrajectory) {
     fillStanceReference(robot, stance, mpc.knotTimes_s(), now + tick, &step, &ref);
     for (int l = 0; l < kNumLegs; ++l) {
       const Eigen::Vector3d q(x.q_joints[3 * l], x.q_joints[3 * l + 1], x.q_joints[3 * l + 2]);
-      const Eigen::Vector3d foot =
-          x.p_world_base + R * robot.leg(static_cast<Leg>(l)).ankle_base(q) -
-          robot.legGeometry().foot_length_m * ref[0].legs[l].n_world;
+      const Eigen::Vector3d foot = x.p_world_base +
+                                   R * robot.leg(static_cast<Leg>(l)).ankle_base(q) -
+                                   robot.legGeometry().foot_length_m * ref[0].legs[l].n_world;
       const double e = (foot - ref[0].legs[l].p_world_foot).norm();
       if (l == swing) {
         worst_swing_error = std::max(worst_swing_error, e);
@@ -161,7 +169,7 @@ INSTANTIATE_TEST_SUITE_P(Surfaces, MpcStepping,
 
 TEST(Mpc, TouchdownKnotsPushAtLeastTheMinimumForce) {
   const RobotModel robot = loadRobot();
-  Mpc mpc(robot, MpcConfig{});
+  Mpc mpc(robot, testConfig());
   const MpcStance stance = stanceOn(robot, Surface::kCeiling);
   MpcStep step;
   step.leg = Leg::kLH;
@@ -181,7 +189,7 @@ TEST(Mpc, OrientationNearEulerSingularitiesIsTracked) {
   // On a wall walking up, the base pitch is -90°: ZYX Euler angles are singular there. Start
   // 6° off about an axis mixing yaw and roll and check the error shrinks.
   for (Surface s : {Surface::kWall, Surface::kCeiling}) {
-    Mpc mpc(robot, MpcConfig{});
+    Mpc mpc(robot, testConfig());
     const MpcStance stance = stanceOn(robot, s);
     const std::vector<MpcKnot> ref = stanceReference(robot, stance, mpc.knotTimes_s(), 0.0);
     MpcState start = referenceState(ref[0]);
@@ -199,7 +207,7 @@ TEST(Mpc, OrientationNearEulerSingularitiesIsTracked) {
 
 TEST(Mpc, NonFiniteStateFallsBackToThePreviousSolution) {
   const RobotModel robot = loadRobot();
-  Mpc mpc(robot, MpcConfig{});
+  Mpc mpc(robot, testConfig());
   const MpcStance stance = stanceOn(robot, Surface::kGround);
   const TickRun run = runTicks(mpc, robot, stance, 3);
   const std::vector<MpcKnot> ref = stanceReference(robot, stance, mpc.knotTimes_s(), 0.03);
@@ -221,7 +229,7 @@ TEST(Mpc, NonFiniteStateFallsBackToThePreviousSolution) {
 
 TEST(Mpc, FailureWithoutPreviousHoldsTheReference) {
   const RobotModel robot = loadRobot();
-  Mpc mpc(robot, MpcConfig{});
+  Mpc mpc(robot, testConfig());
   const MpcStance stance = stanceOn(robot, Surface::kWall);
   std::vector<MpcKnot> ref = stanceReference(robot, stance, mpc.knotTimes_s(), 0.0);
   ref[10].legs[2].p_world_foot.y() = std::numeric_limits<double>::infinity();
@@ -233,7 +241,7 @@ TEST(Mpc, FailureWithoutPreviousHoldsTheReference) {
 
 TEST(Mpc, UnreachableFootholdIsAFailedSolve) {
   const RobotModel robot = loadRobot();
-  Mpc mpc(robot, MpcConfig{});
+  Mpc mpc(robot, testConfig());
   const MpcStance stance = stanceOn(robot, Surface::kGround);
   const TickRun run = runTicks(mpc, robot, stance, 3);
   // A stance foot 1.5 m away from where it stands: no trajectory holds it.
@@ -249,8 +257,8 @@ TEST(Mpc, PayloadAddsItsWeightToTheContactForces) {
   const RobotModel robot = loadRobot();
   for (Surface s : {Surface::kGround, Surface::kWall, Surface::kCeiling}) {
     const MpcStance stance = stanceOn(robot, s, 200.0);
-    MpcConfig plain;
-    MpcConfig loaded;
+    MpcConfig plain = testConfig();
+    MpcConfig loaded = testConfig();
     loaded.payload_kg = 7.5;
     loaded.payload_position_base = Eigen::Vector3d(0.05, 0.0, 0.08);
     Mpc a(robot, plain), b(robot, loaded);
@@ -272,7 +280,7 @@ TEST(Mpc, PayloadAddsItsWeightToTheContactForces) {
 
 TEST(Mpc, KnotGridIsCoarserFarOut) {
   const RobotModel robot = loadRobot();
-  MpcConfig c;
+  MpcConfig c = testConfig();
   c.near_horizon_s = 0.3;
   c.far_dt_s = 0.05;
   Mpc mpc(robot, c);
@@ -296,9 +304,28 @@ TEST(Mpc, InvalidConfigurationAndReferenceAreInputErrors) {
   c = MpcConfig{};
   c.max_iterations = 0;
   EXPECT_THROW(Mpc(robot, c), InputError);
-  Mpc mpc(robot, MpcConfig{});
+  Mpc mpc(robot, testConfig());
   std::vector<MpcKnot> ref(3);
   EXPECT_THROW(mpc.solve(MpcState{}, ref), InputError);
+}
+
+TEST(Mpc, LateSolveReportsTheTimeLimitAndUsesThePreviousSolution) {
+  const RobotModel robot = loadRobot();
+  MpcConfig c = testConfig();
+  Mpc mpc(robot, c);
+  const MpcStance stance = stanceOn(robot, Surface::kWall);
+  const TickRun run = runTicks(mpc, robot, stance, 3);
+  // The same problem with a time guard no solve can meet.
+  c.time_limit_s = 1e-9;
+  Mpc late(robot, c);
+  const TickRun late_run = runTicks(late, robot, stance, 3);
+  EXPECT_EQ(late_run.last.status, MpcStatus::kTimeLimit);
+  EXPECT_EQ(late_run.fresh, 0);
+  for (const auto& f : late_run.last.f_world_foot) EXPECT_TRUE(f.allFinite());
+  // The late iterates still warm-start the next ticks: the outputs approach the timely ones.
+  for (int i = 0; i < kNumLegs; ++i) {
+    EXPECT_LT((late_run.last.f_world_foot[i] - run.last.f_world_foot[i]).norm(), 5.0);
+  }
 }
 
 }  // namespace

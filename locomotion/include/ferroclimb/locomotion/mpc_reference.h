@@ -50,8 +50,8 @@ std::vector<MpcKnot> stanceReference(const RobotModel& robot, const MpcStance& s
 
 /// Fills `out` (resized to knot_times_s.size() on first use only) like stanceReference.
 void fillStanceReference(const RobotModel& robot, const MpcStance& stance,
-                         const std::vector<double>& knot_times_s, double now_s,
-                         const MpcStep* step, std::vector<MpcKnot>* out);
+                         const std::vector<double>& knot_times_s, double now_s, const MpcStep* step,
+                         std::vector<MpcKnot>* out);
 
 /// The reference's base pose, velocities and joints as a state.
 MpcState referenceState(const MpcKnot& knot);

@@ -31,12 +31,12 @@ const char* toString(MpcBackend backend);
 /// Weights of the cost: cost = ½ Σ_k dt_k Σ w·e², barriers included (they are zero when their
 /// inequality holds with its margin). Units: per m², rad², (m/s)², (rad/s)², N², (rad/s)², ...
 struct MpcWeights {
-  double base_position = 2.0e4;
-  double base_orientation = 1.0e4;  ///< on the quaternion error 2·vec(q ⊗ q_ref⁻¹), ≈ angle²
-  double base_velocity = 1.0e2;
-  double base_angular_velocity = 5.0e1;
+  double base_position = 1.0e5;
+  double base_orientation = 5.0e4;  ///< on the quaternion error 2·vec(q ⊗ q_ref⁻¹), ≈ angle²
+  double base_velocity = 1.0e3;
+  double base_angular_velocity = 5.0e2;
   double joint_position = 2.0e1;
-  double contact_force = 2.0e-2;  ///< deviation from the target spreading the weight over stances
+  double contact_force = 1.0e-3;  ///< deviation from the target spreading the weight over stances
   double joint_velocity = 2.0;
   double stance_foot = 1.0e7;    ///< stance ankle off its foothold
   double swing_foot = 1.0e5;     ///< swing ankle off its trajectory
