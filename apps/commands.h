@@ -22,5 +22,6 @@ void addMapCommand(CLI::App& app);
 void addRunCommand(CLI::App& app);
 void addPlanCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
+void addSimCommand(CLI::App& app);
 
 }  // namespace ferroclimb::apps

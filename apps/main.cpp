@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   ferroclimb::apps::addRunCommand(app);
   ferroclimb::apps::addMapCommand(app);
   ferroclimb::apps::addPlanCommand(app);
+  ferroclimb::apps::addSimCommand(app);
   ferroclimb::apps::addBenchCommand(app);
   try {
     app.parse(argc, argv);

@@ -31,11 +31,14 @@ const char* toString(HoldReason reason) {
 namespace {
 
 /// What the controller knows of one magnet from its own commands (the driver's status arrives
-/// only every 0.5 s): when it was last switched and which way.
+/// only every 0.5 s): when it was last switched and which way, and since when the foot touches
+/// (a magnetisation pulse counts only if it completes with the face on the surface).
 struct MagnetTrack {
   bool on = true;
   double switched_s = -1e9;  ///< time of the last command (the start stance: long ago)
-  bool was_full_before_off = true;
+  double contact_since_s = -1e9;
+  double fraction_at_off = 1.0;
+  bool remagnetise = false;  ///< switched off to be magnetised again with the foot down
 };
 
 }  // namespace
@@ -81,6 +84,8 @@ struct CrawlController::Impl {
   int off_sent_step = -1;
   int on_sent_step = -1;
   double liftoff_wait_since_s = -1.0;
+  double push_baseline_N = 0.0;
+  int push_samples = 0;
   bool refused_this_step = false;
 
   std::array<Eigen::Vector3d, kNumLegs> q_target{}, dq_target{}, tau_ff{};
@@ -97,33 +102,60 @@ struct CrawlController::Impl {
 
   double footLength() const { return robot.legGeometry().foot_length_m; }
 
-  /// Allowed normal pull of a foot's magnet at time t (capacity × quality ÷ safety factor), from
-  /// the commands the controller sent.
-  double allowedAdhesion(Leg leg, double t, double quality) const {
+  /// Fraction of full holding force of a foot's magnet at time t, from the commands sent.
+  double magnetFraction(Leg leg, double t) const {
     const MagnetParams& mp = robot.magnet();
     const MagnetTrack& m = magnets[index(leg)];
-    double fraction = 0.0;
-    if (m.on) {
-      const int pulses = static_cast<int>(std::floor((t - m.switched_s) / mp.switch_on_s + 1e-9));
-      fraction = std::clamp(static_cast<double>(pulses) / mp.pulses_for_full_force, 0.0, 1.0);
-    } else {
-      fraction = (t - m.switched_s < mp.switch_off_s && m.was_full_before_off) ? 1.0 : 0.0;
+    if (!m.on) return t - m.switched_s < mp.switch_off_s ? m.fraction_at_off : 0.0;
+    int counted = 0;
+    for (int k = 1; k <= mp.pulses_for_full_force; ++k) {
+      const double done = m.switched_s + k * mp.switch_on_s;
+      if (done <= t + 1e-9 && done >= m.contact_since_s - 1e-9) ++counted;
     }
-    return fraction * mp.normal_hold_N * quality / config.adhesion_safety_factor;
+    return static_cast<double>(counted) / mp.pulses_for_full_force;
+  }
+
+  bool magnetCycleDone(Leg leg, double t) const {
+    const MagnetParams& mp = robot.magnet();
+    const MagnetTrack& m = magnets[index(leg)];
+    return m.on ? t >= m.switched_s + mp.pulses_for_full_force * mp.switch_on_s - 1e-9
+                : t >= m.switched_s + mp.switch_off_s - 1e-9;
+  }
+
+  /// Allowed normal pull of a foot's magnet at time t: capacity × quality ÷ safety factor.
+  double allowedAdhesion(Leg leg, double t, double quality) const {
+    return magnetFraction(leg, t) * robot.magnet().normal_hold_N * quality /
+           config.adhesion_safety_factor;
   }
 
   bool magnetFullyOff(Leg leg, double t) const {
-    const MagnetTrack& m = magnets[index(leg)];
-    return !m.on && t - m.switched_s >= robot.magnet().switch_off_s;
+    return !magnets[index(leg)].on && magnetCycleDone(leg, t);
   }
 
   void commandMagnet(Leg leg, bool on, double t) {
     MagnetTrack& m = magnets[index(leg)];
     if (m.on == on) return;
-    if (!on) m.was_full_before_off = allowedAdhesion(leg, t, 1.0) > 0.0;
+    if (!on) m.fraction_at_off = magnetFraction(leg, t);
     m.on = on;
     m.switched_s = t;
     pending_magnet[index(leg)] = on ? MagnetCommand::kOn : MagnetCommand::kOff;
+  }
+
+  /// A stance magnet whose pulses fired before its foot touched holds only part of its force:
+  /// switch it off (when the other feet hold) and on again with the foot down.
+  void remagnetise(double t, Leg lifting_next) {
+    for (Leg leg : kAllLegs) {
+      MagnetTrack& m = magnets[index(leg)];
+      if (!stance[index(leg)] || leg == lifting_next) continue;
+      if (m.on && magnetCycleDone(leg, t) && magnetFraction(leg, t) < 1.0 &&
+          supportHolds(leg, t, true)) {
+        commandMagnet(leg, false, t);
+        m.remagnetise = true;
+      } else if (!m.on && m.remagnetise && magnetCycleDone(leg, t)) {
+        m.remagnetise = false;
+        commandMagnet(leg, true, t);
+      }
+    }
   }
 
   /// Can the stance feet other than `without` hold the robot at time t? `lifting_contact`: the
@@ -200,6 +232,7 @@ struct CrawlController::Impl {
       const Leg leg = step.leg;
       if (p.type == PhaseType::kShift) {
         if (t < p.start_s) return;
+        remagnetise(t, leg);
         // Release the magnet of the foot that lifts next, ahead of lift-off, only when the other
         // feet hold the robot (the released foot still touches and may push).
         if (off_sent_step < p.step && t >= schedule.magnetOffTime_s(p.step)) {
@@ -213,7 +246,11 @@ struct CrawlController::Impl {
         }
         if (t + 1e-9 < p.end_s) return;
         const bool released = off_sent_step == p.step && magnetFullyOff(leg, t);
-        if (released && supportHolds(leg, t, false)) {
+        bool others_settled = true;  // no re-magnetisation under way
+        for (Leg other : kAllLegs) {
+          if (other != leg && magnets[index(other)].remagnetise) others_settled = false;
+        }
+        if (released && others_settled && supportHolds(leg, t, false)) {
           stance[index(leg)] = false;
           liftoff_wait_since_s = -1.0;
           refused_this_step = false;
@@ -237,9 +274,17 @@ struct CrawlController::Impl {
         on_sent_step = p.step;
       }
       const double progress = (t - p.start_s) / p.motion_s;
+      // The swing leg's own weight and motion show up in the torque-estimated push: compare with
+      // its level early in the swing, when the foot is surely in the air.
+      if (progress < 0.5) {
+        push_baseline_N = push_samples == 0 ? push : 0.9 * push_baseline_N + 0.1 * push;
+        ++push_samples;
+      }
       if (progress >= config.touchdown_min_progress &&
-          (distance <= config.touchdown_distance_m || push >= config.touchdown_force_N)) {
+          push - push_baseline_N >= config.touchdown_force_N) {
         stance[index(leg)] = true;
+        magnets[index(leg)].contact_since_s = t;
+        push_samples = 0;
         estimator.touchdown(leg);
         if (on_sent_step < p.step) {
           commandMagnet(leg, true, t);

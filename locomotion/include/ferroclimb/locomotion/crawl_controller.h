@@ -45,11 +45,10 @@ struct CrawlControllerConfig {
   double adhesion_safety_factor = 2.0;
   /// The support check's cones and pull limits are tightened by this fraction.
   double support_cone_shrink = 0.1;
-  /// Touchdown: after this fraction of the swing, the ankle within touchdown_distance_m of the
-  /// target surface, or pushing on it with more than touchdown_force_N (from the joint torques).
+  /// Touchdown: after this fraction of the swing, the foot pushes on the surface with
+  /// touchdown_force_N more than it did early in the swing (estimated from the joint torques).
   double touchdown_min_progress = 0.6;
-  double touchdown_distance_m = 0.004;
-  double touchdown_force_N = 30.0;
+  double touchdown_force_N = 15.0;
   /// The landing magnet is commanded on no earlier than the schedule's lead and only once the
   /// ankle is this close to the surface (pulses fired in the air do not count).
   double magnet_on_distance_m = 0.01;

@@ -1,0 +1,137 @@
+// ferroclimb sim --scene SCENE [--controller mpc|ik] [--duration S] [--payload-kg M] [--speed V]
+// --out DIR: a closed-loop crawl in the MuJoCo simulation toward the scene's goal. DIR gets
+// report.json (ARCHITECTURE.md keys) and the plots of the run (contact forces against their
+// friction cones, joint torque and speed distributions, body trajectory, MPC solve times).
+
+#include <algorithm>
+#include <iostream>
+#include <memory>
+#include <numeric>
+
+#include "commands.h"
+#include "ferroclimb/closed_loop/sim_run.h"
+#include "ferroclimb/core/atomic_file.h"
+#include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/datasets/scene.h"
+#include "json_output.h"
+
+namespace ferroclimb::apps {
+namespace {
+
+struct SimArgs {
+  std::string scene;
+  std::string robot;
+  std::string controller = "mpc";
+  std::string goal;
+  double duration_s = 60.0;
+  double payload_kg = 0.0;
+  double speed_m_s = 0.0;
+  std::string out;
+  bool quiet = false;
+};
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = p * (v.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  const double frac = pos - i;
+  return i + 1 < v.size() ? v[i] * (1 - frac) + v[i + 1] * frac : v[i];
+}
+
+nlohmann::json reportJson(const SimRunResult& r, const std::string& scene_file) {
+  std::vector<double> iterations(r.mpc_iterations.begin(), r.mpc_iterations.end());
+  nlohmann::json mpc = {
+      {"solves", r.mpc_solve_ms.size()},
+      {"median_solve_ms", percentile(r.mpc_solve_ms, 0.5)},
+      {"p99_solve_ms", percentile(r.mpc_solve_ms, 0.99)},
+      {"max_solve_ms", r.mpc_solve_ms.empty()
+                           ? 0.0
+                           : *std::max_element(r.mpc_solve_ms.begin(), r.mpc_solve_ms.end())},
+      {"mean_iterations",
+       iterations.empty()
+           ? 0.0
+           : std::accumulate(iterations.begin(), iterations.end(), 0.0) / iterations.size()},
+      {"failures", r.mpc_failures}};
+  return {{"success", r.success},
+          {"scene", r.scene},
+          {"scene_file", scene_file},
+          {"controller", toString(r.controller)},
+          {"payload_kg", r.payload_kg},
+          {"sim_time_s", r.sim_time_s},
+          {"wall_time_s", r.wall_time_s},
+          {"distance_m", r.distance_m},
+          {"mean_speed_mps", r.mean_speed_mps},
+          {"fell", r.fell},
+          {"goal_reached", r.goal_reached},
+          {"failure", r.failure},
+          {"steps", r.steps_completed},
+          {"releases_refused", r.releases_refused},
+          {"mpc", mpc},
+          {"max_normal_pull_N", r.max_normal_pull_N},
+          {"max_joint_torque_Nm", r.max_joint_torque_Nm},
+          {"max_joint_speed_rad_s", r.max_joint_speed_rad_s},
+          {"rms_base_position_error_m", r.rms_base_position_error_m},
+          {"max_base_position_error_m", r.max_base_position_error_m}};
+}
+
+void runSim(const SimArgs& args) {
+  SimRunOptions options;
+  if (args.controller == "mpc") {
+    options.controller = ControllerKind::kMpc;
+  } else if (args.controller == "ik") {
+    options.controller = ControllerKind::kIk;
+  } else {
+    throw InputError("sim: --controller must be mpc or ik, not '" + args.controller + "'");
+  }
+  options.goal = args.goal;
+  options.duration_s = args.duration_s;
+  options.payload_kg = args.payload_kg;
+  options.speed_m_s = args.speed_m_s;
+  options.progress = !args.quiet;
+  const std::string scene_file = resolveScene(args.scene);
+  const Scene scene = loadScene(scene_file);
+  const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
+  AtomicFolder folder(args.out, "report.json");
+  const SimRunResult result = runSimulation(scene, robot, options);
+  const std::vector<std::string> plots;
+  nlohmann::json report = reportJson(result, scene_file);
+  nlohmann::json plot_names = nlohmann::json::array();
+  for (const std::string& p : plots) plot_names.push_back(p.substr(p.find_last_of('/') + 1));
+  report["plots"] = plot_names;
+  writeTextAtomically(folder.file("report.json"), report.dump(2) + "\n");
+  folder.commit();
+  std::cout << "sim: " << scene.name << " with " << args.controller << ": "
+            << (result.success ? "ok" : "FAILED") << ", " << result.distance_m << " m in "
+            << result.sim_time_s << " s (" << result.mean_speed_mps << " m/s)";
+  if (!result.mpc_solve_ms.empty()) {
+    std::cout << ", MPC median " << percentile(result.mpc_solve_ms, 0.5) << " ms";
+  }
+  std::cout << "\nreport: " << folder.target() << "/report.json\n";
+  for (const auto& p : plot_names) {
+    std::cout << "plot: " << folder.target() << "/" << p.get<std::string>() << "\n";
+  }
+  if (!result.success) throw RunError("sim: " + result.failure);
+}
+
+}  // namespace
+
+void addSimCommand(CLI::App& app) {
+  auto args = std::make_shared<SimArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "sim", "closed-loop crawl in the MuJoCo simulation toward a scene's goal (report + plots)");
+  cmd->add_option("--scene", args->scene, "scene file or stored scene name")->required();
+  cmd->add_option("--controller", args->controller, "mpc (default) | ik (the baseline)");
+  cmd->add_option("--goal", args->goal, "goal name (default: the scene's first goal)");
+  cmd->add_option("--duration", args->duration_s, "simulated seconds (default 60)");
+  cmd->add_option("--payload-kg", args->payload_kg, "payload on the body, kg (default 0)");
+  cmd->add_option("--speed", args->speed_m_s,
+                  "body speed limit, m/s (default 0: as fast as the controller sustains)");
+  cmd->add_option("--robot", args->robot, "robot configuration (default config/magnecko.yaml)");
+  cmd->add_option("--out", args->out, "output folder (report.json, plots)")->required();
+  cmd->add_flag("--quiet", args->quiet, "no progress line");
+  cmd->callback([args] { runSim(*args); });
+}
+
+}  // namespace ferroclimb::apps
