@@ -78,7 +78,7 @@ void EpmModel::advance(double dt_s, bool on_steel) {
           return;
         }
         left_s = std::max(0.0, left_s - remaining_s);
-        setOff();
+        finishSwitchingOff();
         break;
       }
     }
@@ -94,6 +94,11 @@ void EpmModel::setFullyOn() {
 }
 
 void EpmModel::setOff() {
+  wants_on_ = false;
+  finishSwitchingOff();
+}
+
+void EpmModel::finishSwitchingOff() {
   state_ = MagnetState::kOff;
   elapsed_s_ = 0.0;
   pulses_fired_ = 0;

@@ -243,20 +243,10 @@ struct SimWorld::Impl {
     const double dt = m->opt.timestep;
     mj_step1(m, d);
     scanContacts();
-    const MagnetParams& magnet = robot.magnet();
-    const AdhesionModel& adhesion = robot.adhesion();
-    for (Leg leg : kAllLegs) {
-      const int l = index(leg);
-      FootContact& foot = contacts[l];
-      EpmModel& epm = epms[l];
-      epm.advance(dt, foot.touching && foot.surface_factor > 0.0);
-      // EPM force falls exponentially with the air gap; beyond the magnet's reach there is no
-      // contact and MuJoCo applies no adhesion.
-      const double gap_term =
-          foot.any ? std::exp(-std::max(0.0, foot.distance_m) / adhesion.gap_decay_m) : 0.0;
-      const double fraction = epm.forceFraction() * foot.surface_factor * gap_term;
-      foot.capacity_N = magnet.normal_hold_N * epm.forceFraction() * foot.surface_factor;
-      d->ctrl[legs[l].magnet] = std::clamp(fraction, 0.0, 1.0);
+    for (int l = 0; l < kNumLegs; ++l) {
+      const FootContact& foot = contacts[l];
+      epms[l].advance(dt, foot.touching && foot.surface_factor > 0.0);
+      updateMagnet(l);
       applyFootForce(l);
     }
     runPids();
@@ -274,8 +264,21 @@ struct SimWorld::Impl {
     checkFall();
   }
 
+  /// The adhesion the magnet of leg l applies now, from its EPM state and what its pad touches.
+  void updateMagnet(int l) {
+    FootContact& foot = contacts[l];
+    const double fraction = epms[l].forceFraction() * foot.surface_factor;
+    foot.capacity_N = robot.magnet().normal_hold_N * fraction;
+    // EPM force falls exponentially with the air gap; beyond the magnet's reach there is no
+    // contact and MuJoCo applies no adhesion.
+    const double gap_term =
+        foot.any ? std::exp(-std::max(0.0, foot.distance_m) / robot.adhesion().gap_decay_m) : 0.0;
+    d->ctrl[legs[l].magnet] = std::clamp(fraction * gap_term, 0.0, 1.0);
+  }
+
   void runPids() {
     const ActuatorParams& act = robot.actuator();
+    const double dt = m->opt.timestep;
     for (Leg leg : kAllLegs) {
       const LegIds& ids = legs[index(leg)];
       for (int j = 0; j < kJointsPerLeg; ++j) {
@@ -286,9 +289,13 @@ struct SimWorld::Impl {
                      c.kd_Nm_s_per_rad * (c.velocity_rad_s - dq) + c.torque_ff_Nm;
         tau = std::clamp(tau, -act.peak_torque_Nm, act.peak_torque_Nm);
         // At the speed limit the motor's back-EMF leaves no voltage to add torque in the direction
-        // of motion; braking torque stays available.
-        if (dq >= act.max_speed_rad_s && tau > 0.0) tau = 0.0;
-        if (dq <= -act.max_speed_rad_s && tau < 0.0) tau = 0.0;
+        // of motion; braking torque stays available. The torque that would carry the joint past
+        // the limit within this step (its own inertia M_ii) is withheld too, so a light link does
+        // not overshoot the limit by a whole step's acceleration.
+        const double m_ii = d->qM[m->dof_Madr[ids.dof[j]]];
+        const double headroom = std::max(0.0, act.max_speed_rad_s - std::abs(dq)) * m_ii / dt;
+        if (dq >= 0.0 && tau > headroom) tau = headroom;
+        if (dq < 0.0 && tau < -headroom) tau = -headroom;
         tau_applied[i] = tau;
         d->ctrl[ids.motor[j]] = tau;
       }
@@ -421,6 +428,7 @@ struct SimWorld::Impl {
     alignAnkles(n_world);
     mj_forward(m, d);
     scanContacts();
+    for (int l = 0; l < kNumLegs; ++l) updateMagnet(l);
   }
 
   /// The nominal foot of a leg projected along -z_base onto the structure.
@@ -506,7 +514,10 @@ struct SimWorld::Impl {
       command.joints[i].kp_Nm_per_rad = config.hold_kp_Nm_per_rad;
       command.joints[i].kd_Nm_s_per_rad = config.hold_kd_Nm_s_per_rad;
     }
-    for (auto& epm : epms) epm.setFullyOn();
+    for (int l = 0; l < kNumLegs; ++l) {
+      epms[l].setFullyOn();
+      updateMagnet(l);
+    }
     fell = false;
     fall_reason.clear();
     snapshotStatus();

@@ -34,7 +34,7 @@ class EpmModel {
   /// Magnetised with every pulse counted, as after a completed switch-on on steel, no switch
   /// pending.
   void setFullyOn();
-  /// Demagnetised, no switch pending.
+  /// Demagnetised and wanted off, no switch pending.
   void setOff();
 
   MagnetState state() const { return state_; }
@@ -53,6 +53,7 @@ class EpmModel {
  private:
   void startSwitchingOn();
   void startSwitchingOff();
+  void finishSwitchingOff();
 
   MagnetParams params_;
   MagnetState state_ = MagnetState::kOff;
