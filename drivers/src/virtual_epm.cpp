@@ -123,10 +123,8 @@ void VirtualEpm::tick() {
       startSwitch(false, now_s);
     }
   }
-  if (state_changed_ && params_.status_on_change) {
-    state_changed_ = false;
-    sendStatus(now_s);
-  } else if (now_s >= next_status_s_ - 1e-9) {
+  const bool change_due = state_changed_ && params_.status_on_change;
+  if (change_due || now_s >= next_status_s_ - 1e-9) {
     state_changed_ = false;
     sendStatus(now_s);
   }
