@@ -152,7 +152,12 @@ SocketCanTransport SocketCanTransport::fromOpenFd(int fd, const std::string& nam
   if (fd < 0) {
     throw InputError(interfaceLabel(name) + ": invalid file descriptor " + std::to_string(fd));
   }
-  setNonBlocking(fd, name);
+  try {
+    setNonBlocking(fd, name);
+  } catch (...) {
+    ::close(fd);  // it owns fd from here on, also when it fails
+    throw;
+  }
   SocketCanTransport transport(fd, name, options.filters);
   transport.user_error_frames_ = options.receive_error_frames;
   return transport;
