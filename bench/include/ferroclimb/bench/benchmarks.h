@@ -16,4 +16,9 @@ int runMappingBench(const std::vector<std::string>& args);
 /// frames: time per frame, ratio, and accuracy against the simulated frames' ground truth.
 int runPerceptionBench(const std::vector<std::string>& args);
 
+/// `ferroclimb bench mpc`: the MPC's real-time iteration (our structured Gauss-Newton with
+/// analytic Jacobians) beside the naive Ceres formulation on standing and stepping problems on
+/// ground, wall and ceiling: solve-time distribution, iterations, cost gap to a converged solve.
+int runMpcBench(const std::vector<std::string>& args);
+
 }  // namespace ferroclimb::bench
