@@ -9,6 +9,8 @@
 #include <ceres/cost_function.h>
 #include <ceres/manifold.h>
 
+#include <Eigen/Cholesky>
+
 #include <chrono>
 #include <vector>
 
@@ -67,8 +69,17 @@ class StructuredSolver {
   // Normal equations, per knot.
   std::vector<Mat24> s_xx_, s_xx1_;  // state diagonal and (x_k, x_k+1) blocks
   std::vector<TangentVector> g_x_, g_x_orig_;
-  std::vector<Mat24> m_a_, m_b_;  // Huu⁻¹ Hux_k, Huu⁻¹ Hux_k+1
-  std::vector<InputVector> m_, g_u_orig_;
+  // Local variables of one interval: [x_k, u_k, x_k+1] (tangent); the stage block uses the first
+  // two.
+  static constexpr int kLocal = kStateTangentSize + kInputSize + kStateTangentSize;
+  static constexpr int kLocalStage = kStateTangentSize + kInputSize;
+  std::vector<double> dyn_local_, stage_local_;  // row-major tangent Jacobians
+  Eigen::Matrix<double, kLocal, kLocal> gram_;
+  Eigen::Matrix<double, kLocal, 1> grad_;
+  Eigen::LLT<Mat24> llt_;
+  std::vector<Mat24> l_uu_;                // Cholesky factor of Huu
+  std::vector<Mat24> m_a_, m_b_;           // L⁻¹ Hux_k, L⁻¹ Hux_k+1
+  std::vector<InputVector> m_, g_u_orig_;  // L⁻¹ g_u
   std::vector<Mat24> y_mat_;
   std::vector<TangentVector> y_vec_;
   // Step and trial point.
