@@ -142,7 +142,7 @@ void Range::include(const Range& other) {
   include(other.hi);
 }
 
-Range Range::usable(double margin) const {
+Range Range::usable(double margin, ZeroEdge zero) const {
   if (empty()) return {0.0, 1.0};
   Range r = *this;
   const double scale = std::max({1.0, std::abs(lo), std::abs(hi)});
@@ -152,8 +152,8 @@ Range Range::usable(double margin) const {
     r.hi = hi + half;
   }
   const double pad = (r.hi - r.lo) * margin;
-  r.lo -= pad;
-  r.hi += pad;
+  if (zero == ZeroEdge::kPad || r.lo != 0.0) r.lo -= pad;
+  if (zero == ZeroEdge::kPad || r.hi != 0.0) r.hi += pad;
   return r;
 }
 
@@ -337,8 +337,8 @@ ChartAxes::ChartAxes(Figure& figure, const cv::Rect& area, std::string title,
   plot_ &= cv::Rect(0, 0, figure.width(), figure.height());
 }
 
-void ChartAxes::setX(const Range& range, bool snap, double margin) {
-  x_ = range.usable(margin);
+void ChartAxes::setX(const Range& range, bool snap, double margin, ZeroEdge zero) {
+  x_ = range.usable(margin, zero);
   if (snap) {
     const double step = niceStep(x_.hi - x_.lo, std::max(2, plot_.width / 110));
     x_.lo = std::floor(x_.lo / step + 1e-9) * step;
@@ -346,8 +346,8 @@ void ChartAxes::setX(const Range& range, bool snap, double margin) {
   }
 }
 
-void ChartAxes::setY(const Range& range, bool snap, double margin) {
-  y_ = range.usable(margin);
+void ChartAxes::setY(const Range& range, bool snap, double margin, ZeroEdge zero) {
+  y_ = range.usable(margin, zero);
   if (snap) {
     const double step = niceStep(y_.hi - y_.lo, std::max(2, plot_.height / 55));
     y_.lo = std::floor(y_.lo / step + 1e-9) * step;
@@ -501,6 +501,20 @@ void ChartAxes::xBand(double x0, double x1, const cv::Scalar& colour, double alp
   cv::Mat region = plot(band);
   cv::addWeighted(region, 1.0 - alpha, cv::Mat(region.size(), region.type(), colour), alpha, 0.0,
                   region);
+}
+
+void ChartAxes::xStrip(double x0, double x1, const cv::Scalar& colour, int height_px) {
+  if (!finite(x0) || !finite(x1)) return;
+  const double a = std::clamp(toPixel(std::min(x0, x1), 0).x, -1.0, plot_.width + 1.0);
+  const double b = std::clamp(toPixel(std::max(x0, x1), 0).x, -1.0, plot_.width + 1.0);
+  const double mid = 0.5 * (a + b), half = std::max(1.5, 0.5 * (b - a));
+  const cv::Rect strip =
+      cv::Rect(static_cast<int>(std::floor(mid - half)), plot_.height - height_px,
+               static_cast<int>(std::ceil(2 * half)), height_px) &
+      cv::Rect(0, 0, plot_.width, plot_.height);
+  if (strip.empty()) return;
+  cv::Mat plot = plotImage();
+  cv::rectangle(plot, strip, colour, cv::FILLED);
 }
 
 void ChartAxes::hLine(double y, const LineStyle& style, const std::string& label) {

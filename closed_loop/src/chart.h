@@ -35,6 +35,10 @@ struct LineStyle {
 
 enum class Marker { kCircle, kSquare, kDiamond, kTriangleUp, kCross };
 
+/// Whether an axis margin is added at an edge that is exactly zero: magnitudes and counts keep
+/// zero at the edge of their axis.
+enum class ZeroEdge { kPad, kKeep };
+
 /// Closed interval of data values; grows with include() and ignores NaN and infinity.
 struct Range {
   double lo = 0.0;
@@ -45,8 +49,9 @@ struct Range {
   void include(const std::vector<double>& values);
   void include(const Range& other);
   /// A range fit for an axis: an empty range becomes [0, 1], a zero-width one is widened around
-  /// its value, and `margin` (fraction of the span) is added on both sides.
-  Range usable(double margin) const;
+  /// its value, and `margin` (fraction of the span) is added on both sides (with kKeep, not on a
+  /// side that is exactly zero).
+  Range usable(double margin, ZeroEdge zero = ZeroEdge::kPad) const;
 };
 
 /// Tick values on a 1-2-5 x 10^n step, with the decimals needed to print them.
@@ -129,8 +134,8 @@ class ChartAxes {
   ChartAxes(Figure& figure, const cv::Rect& area, std::string title, const Margins& margins);
 
   /// Data ranges: usable(margin) is applied, then with `snap` the range is widened to whole ticks.
-  void setX(const Range& range, bool snap, double margin = 0.0);
-  void setY(const Range& range, bool snap, double margin = 0.0);
+  void setX(const Range& range, bool snap, double margin = 0.0, ZeroEdge zero = ZeroEdge::kPad);
+  void setY(const Range& range, bool snap, double margin = 0.0, ZeroEdge zero = ZeroEdge::kPad);
   /// Widens one range so that a metre is as long on x as on y.
   void equalAspect();
   void setXLabel(std::string label) { x_label_ = std::move(label); }
@@ -151,6 +156,9 @@ class ChartAxes {
                const cv::Scalar& colour, int radius_px);
   /// A translucent vertical band over the full height between x0 and x1.
   void xBand(double x0, double x1, const cv::Scalar& colour, double alpha);
+  /// A strip `height_px` high along the bottom edge between x0 and x1 (at least 3 px wide), to
+  /// mark when something happened.
+  void xStrip(double x0, double x1, const cv::Scalar& colour, int height_px);
   /// A horizontal reference line; `label` (optional) is written at its right end, above it.
   void hLine(double y, const LineStyle& style, const std::string& label = "");
   void vLine(double x, const LineStyle& style);

@@ -145,10 +145,14 @@ LegForces legForces(const SimRunResult& run, int leg) {
   for (const auto& s : run.samples) {
     const FootSample& foot = s.feet[leg];
     const double limit = foot.friction_coefficient * (foot.normal_N + foot.capacity_N);
-    f.tangential_N.push_back(foot.tangential_N);
-    f.normal_N.push_back(foot.normal_N);
-    f.cone_limit_N.push_back(limit);
-    f.pull_limit_N.push_back(-foot.capacity_N);
+    // A swinging foot in the air with its magnet off has nothing to show: its lines break there
+    // (the swing band says why) instead of dropping to zero and back at every step.
+    const bool idle = !foot.planned_stance && !foot.contact && foot.capacity_N == 0.0 &&
+                      foot.normal_N == 0.0 && foot.tangential_N == 0.0;
+    f.tangential_N.push_back(idle ? kNaN : foot.tangential_N);
+    f.normal_N.push_back(idle ? kNaN : foot.normal_N);
+    f.cone_limit_N.push_back(idle ? kNaN : limit);
+    f.pull_limit_N.push_back(idle ? kNaN : -foot.capacity_N);
     f.swing.push_back(!foot.planned_stance);
     const double excess = foot.tangential_N - limit;
     if (finite(s.t_s) && finite(excess) && excess > 1e-6 * std::max(1.0, std::abs(limit))) {
@@ -189,6 +193,8 @@ cv::Mat contactForces(const SimRunResult& run, const SimPlotLimits& limits) {
       {LegendEntry::Kind::kLine, "cone limit mu (f_n + F_mag)", cone},
       {LegendEntry::Kind::kLine, "f_n normal (< 0: pull)", normal},
       {LegendEntry::Kind::kLine, "-F_mag: magnet capacity (pull limit)", pull_limit},
+      {LegendEntry::Kind::kLine, format("rated hold -%.0f N (clean steel)", limits.normal_hold_N),
+       rated},
       {LegendEntry::Kind::kBand,
        "swing (planned)",
        {},
@@ -197,8 +203,9 @@ cv::Mat contactForces(const SimRunResult& run, const SimPlotLimits& limits) {
        0.22},
   };
   if (any_violation) {
-    LegendEntry red{
-        LegendEntry::Kind::kMarker, "|f_t| outside the cone", {chart::colour::kRed, 2, false}};
+    LegendEntry red{LegendEntry::Kind::kMarker,
+                    "|f_t| outside the cone (and a strip on the time axis)",
+                    {chart::colour::kRed, 2, false}};
     legend.push_back(red);
   } else {
     LegendEntry none;
@@ -229,7 +236,7 @@ cv::Mat contactForces(const SimRunResult& run, const SimPlotLimits& limits) {
     for (const auto& [t0, t1] : intervals(t, [&](size_t i) { return f.swing[i]; })) {
       axes.xBand(t0, t1, chart::colour::kGrey, 0.22);
     }
-    axes.hLine(-limits.normal_hold_N, rated, format("rated hold -%.0f N", limits.normal_hold_N));
+    axes.hLine(-limits.normal_hold_N, rated);
     axes.line(t, f.normal_N, normal);
     axes.line(t, f.pull_limit_N, pull_limit);
     axes.line(t, f.cone_limit_N, cone);
@@ -245,6 +252,9 @@ cv::Mat contactForces(const SimRunResult& run, const SimPlotLimits& limits) {
         red_N.push_back(violated ? f.tangential_N[i] : kNaN);
       }
       axes.line(red_t, red_N, {chart::colour::kRed, 3, false});
+      for (const auto& [t0, t1] : intervals(t, [&](size_t i) { return finite(red_t[i]); })) {
+        axes.xStrip(t0, t1, chart::colour::kRed, 6);
+      }
       axes.markers(f.violation_t, f.violation_N, Marker::kCircle, chart::colour::kRed, 3);
     }
   }
@@ -412,6 +422,27 @@ PlaneAxes pathPlane(const SimRunResult& run) {
     if (axes.e2.norm() < 1e-6) axes.e2 = spread2.norm() > 0.5 ? spread2 : axes.e1.unitOrthogonal();
   }
   axes.e2 = (axes.e2 - axes.e2.dot(axes.e1) * axes.e1).normalized();
+  // A plane within 15 degrees of a world plane (ground, wall, ceiling, or an L-shaped path over a
+  // corner, whose spread directions are diagonals) is shown on the world axes themselves, larger
+  // spread first, so that the labels read exactly.
+  const Eigen::Vector3d normal = axes.e1.cross(axes.e2);
+  Eigen::Index k = 0;
+  if (normal.cwiseAbs().maxCoeff(&k) > std::cos(15.0 * kPi / 180.0)) {
+    Eigen::Vector3d a = Eigen::Vector3d::Unit((k + 1) % 3), b = Eigen::Vector3d::Unit((k + 2) % 3);
+    double spread_a = 0.0, spread_b = 0.0;
+    if (points.size() >= 2) {
+      Range range_a, range_b;
+      for (const auto& p : points) {
+        range_a.include(p.dot(a));
+        range_b.include(p.dot(b));
+      }
+      spread_a = range_a.hi - range_a.lo;
+      spread_b = range_b.hi - range_b.lo;
+    }
+    if (spread_b > spread_a) std::swap(a, b);
+    axes.e1 = a;
+    axes.e2 = b;
+  }
   // Each axis points along the positive side of the world axis it is closest to.
   for (Eigen::Vector3d* e : {&axes.e1, &axes.e2}) {
     Eigen::Index k = 0;
@@ -442,7 +473,8 @@ cv::Mat bodyTrajectory(const SimRunResult& run) {
        {LegendEntry::Kind::kLine, "reference p_world_base_ref", ref_style},
        {LegendEntry::Kind::kMarker, "start", {chart::colour::kGreen}, Marker::kCircle},
        {LegendEntry::Kind::kMarker, "end", {chart::colour::kText}, Marker::kSquare},
-       {LegendEntry::Kind::kLine, "position error |truth - reference|", error_style}},
+       {LegendEntry::Kind::kLine, "position error |truth - reference|", error_style},
+       {LegendEntry::Kind::kLine, "rms error", rms_style}},
       top);
 
   const PlaneAxes plane = pathPlane(run);
@@ -458,16 +490,30 @@ cv::Mat bodyTrajectory(const SimRunResult& run) {
                                           : kNaN);
   }
 
-  const int split = 560;
+  Range x, y;
+  x.include(u);
+  x.include(u_ref);
+  y.include(v);
+  y.include(v_ref);
+  // A body that hardly moved is shown in a window of 10 cm at least.
+  for (Range* r : {&x, &y}) {
+    if (!r->empty() && r->hi - r->lo < 0.1) {
+      const double mid = 0.5 * (r->lo + r->hi);
+      *r = Range{mid - 0.05, mid + 0.05};
+    }
+  }
+  // A long, narrow path (a straight crawl) gets the full width above the error panel; a path that
+  // turns gets a panel of its own beside it.
+  const Range x_usable = x.usable(0.0), y_usable = y.usable(0.0);
+  const bool stacked = (x_usable.hi - x_usable.lo) > 2.0 * (y_usable.hi - y_usable.lo);
+  const int below = top + (kHeight - top) * 9 / 20;
+  const cv::Rect path_area =
+      stacked ? cv::Rect(0, top, kWidth, below - top) : cv::Rect(0, top, 560, kHeight - top);
+  const cv::Rect error_area = stacked ? cv::Rect(0, below, kWidth, kHeight - below)
+                                      : cv::Rect(560, top, kWidth - 560, kHeight - top);
   {
-    ChartAxes axes(figure, cv::Rect(0, top, split, kHeight - top),
-                   "path in the surface plane (equal scale)");
-    Range x, y;
-    x.include(u);
-    x.include(u_ref);
-    y.include(v);
-    y.include(v_ref);
-    axes.setX(x, false, 0.06);
+    ChartAxes axes(figure, path_area, "path in the surface plane (equal scale)");
+    axes.setX(x, false, 0.04);
     axes.setY(y, false, 0.06);
     axes.equalAspect();
     axes.setXLabel(axisLabel(plane.e1));
@@ -490,13 +536,12 @@ cv::Mat bodyTrajectory(const SimRunResult& run) {
     }
   }
   {
-    ChartAxes axes(figure, cv::Rect(split, top, kWidth - split, kHeight - top),
-                   "position error over time");
+    ChartAxes axes(figure, error_area, "position error over time");
     Range y;
     y.include(0.0);
     y.include(error_mm);
     axes.setX(timeRange(t), false);
-    axes.setY(y, true, 0.04);
+    axes.setY(y, true, 0.04, chart::ZeroEdge::kKeep);
     axes.setXLabel("time [s]");
     axes.setYLabel("|p_truth - p_ref| [mm]");
     axes.drawFrame();
@@ -511,7 +556,7 @@ cv::Mat bodyTrajectory(const SimRunResult& run) {
     }
     if (count > 0) {
       const double rms = std::sqrt(sum / count);
-      axes.hLine(rms, rms_style, format("rms %.1f mm", rms));
+      axes.hLine(rms, rms_style);
       axes.note(format("rms %.1f mm", rms) + format(", max %.1f mm", max), chart::colour::kText);
     } else {
       axes.note("no sample with both positions", chart::colour::kGrey);
@@ -573,7 +618,7 @@ cv::Mat solveTimes(const SimRunResult& run) {
   x.include(1.0);
   x.include(static_cast<double>(run.mpc_solve_ms.size()));
   left.setX(x, false);
-  left.setY(y, true, 0.03);
+  left.setY(y, true, 0.03, chart::ZeroEdge::kKeep);
   const double y_top = left.yRange().hi;
   left.setXLabel("solve number");
   left.setYLabel("solve time [ms]");
@@ -610,7 +655,7 @@ cv::Mat solveTimes(const SimRunResult& run) {
   ChartAxes right(figure, cv::Rect(split, top, kWidth - split, kHeight - top), "histogram",
                   margins);
   const double lo = left.yRange().lo, hi = left.yRange().hi;
-  const double bin = chart::niceStep(hi - lo, 40);
+  const double bin = chart::niceStep(hi - lo, 60);
   std::vector<double> edges;
   for (double e = std::floor(lo / bin) * bin; e < hi + 1e-9 * bin && edges.size() < 400; e += bin) {
     edges.push_back(e);
@@ -628,7 +673,7 @@ cv::Mat solveTimes(const SimRunResult& run) {
   count_range.include(0.0);
   count_range.include(counts);
   if (count_range.hi <= 0) count_range.hi = 1.0;
-  right.setX(count_range, true, 0.05);
+  right.setX(count_range, true, 0.05, chart::ZeroEdge::kKeep);
   right.setY(Range{lo, hi}, false);
   right.setXLabel(format("solves per %.3g ms", bin));
   right.drawFrame();
