@@ -451,6 +451,23 @@ struct SimWorld::Impl {
     return start + distance * dir;
   }
 
+  /// reset(); on an InputError the world is left as it was.
+  void resetOrRestore(const SceneStance& stance) {
+    mjData* saved = mj_copyData(nullptr, m, d);
+    const std::array<FootContact, kNumLegs> saved_contacts = contacts;
+    const bool saved_body_contact = body_contact;
+    try {
+      reset(stance);
+    } catch (const InputError&) {
+      mj_copyData(d, m, saved);
+      mj_deleteData(saved);
+      contacts = saved_contacts;
+      body_contact = saved_body_contact;
+      throw;
+    }
+    mj_deleteData(saved);
+  }
+
   void reset(const SceneStance& stance) {
     const std::string where = scene.source_file + ": stance '" + stance.name + "': ";
     if (!stance.base_position_world.allFinite() || !stance.R_world_base.coeffs().allFinite() ||
@@ -719,14 +736,14 @@ SimWorld::SimWorld(const Scene& scene, const RobotModel& robot, const SimConfig&
 
 SimWorld::~SimWorld() = default;
 
-void SimWorld::reset(const SceneStance& stance) { impl_->reset(stance); }
+void SimWorld::reset(const SceneStance& stance) { impl_->resetOrRestore(stance); }
 
 void SimWorld::reset(const std::string& stance_name) {
   const SceneStance* stance = impl_->scene.findStance(stance_name);
   if (!stance) {
     throw InputError(impl_->scene.source_file + ": no stance named '" + stance_name + "'");
   }
-  impl_->reset(*stance);
+  impl_->resetOrRestore(*stance);
 }
 
 HardwareInterface& SimWorld::hardware() { return impl_->hardware; }

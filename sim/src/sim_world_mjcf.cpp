@@ -242,8 +242,9 @@ std::string buildModel(const Scene& scene, const RobotModel& robot, const SimCon
   const double ra = 0.5 * act.diameter_m, ha = act.length_m, ma = act.mass_kg;
   const double i_axial = 0.5 * ma * ra * ra, i_radial = ma * (3.0 * ra * ra + ha * ha) / 12.0;
   const Eigen::Matrix3d I_act = Eigen::Matrix3d::Identity() * (i_axial + 2.0 * i_radial) / 3.0;
-  const std::string joint_common =
-      " limited=\"true\" armature=\"" + std::to_string(config.joint_armature_kg_m2) + "\"";
+  std::ostringstream armature;
+  armature << std::setprecision(12) << config.joint_armature_kg_m2;
+  const std::string joint_common = " limited=\"true\" armature=\"" + armature.str() + "\"";
   const std::string robot_geom = std::string(" contype=\"2\" conaffinity=\"1\" group=\"") +
                                  std::to_string(kRobotGroup) + "\" priority=\"1\"";
   const LegMasses leg_masses = legMasses(robot);

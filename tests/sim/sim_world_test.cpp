@@ -181,7 +181,16 @@ TEST(SimWorld, StanceWithAFootOutOfReachIsAnInputErrorNamingStanceAndLeg) {
   far.name = "stretched";
   (*far.feet_world)[index(Leg::kRH)] = Eigen::Vector3d(-1.2, -1.2, 0.0);
   SimWorld world(scene, robot(), quickConfig());
+  world.step(0.1);
+  const SimTruth before = world.truth();
   expectInputErrorMentioning([&] { world.reset(far); }, {"stance 'stretched'", "leg RH", "reach"});
+  // The world is left as it was.
+  const SimTruth after = world.truth();
+  EXPECT_DOUBLE_EQ(after.time_s, before.time_s);
+  EXPECT_TRUE(after.T_world_base.isApprox(before.T_world_base));
+  EXPECT_EQ(after.feet[0].in_contact, before.feet[0].in_contact);
+  world.step(0.1);
+  EXPECT_FALSE(world.fell());
 }
 
 TEST(SimWorld, StanceWithAFootInTheAirIsAnInputErrorNamingStanceAndLeg) {

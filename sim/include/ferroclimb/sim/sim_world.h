@@ -117,7 +117,7 @@ class SimWorld {
   /// nominal foot projected along -z_base onto the structure below the base), feet flat on the
   /// surface, magnets fully on, then lets it settle for SimConfig::settle_s holding that posture
   /// (SimConfig::hold_kp/kd) and restarts the clock at 0. InputError naming the stance and the leg
-  /// when a foothold is off the structure or out of reach.
+  /// when a foothold is off the structure or out of reach; the world is then left as it was.
   void reset(const SceneStance& stance);
   /// reset() to the scene stance of that name; InputError if there is none.
   void reset(const std::string& stance_name);
