@@ -565,6 +565,10 @@ cv::Mat bodyTrajectory(const SimRunResult& run) {
   return figure.image();
 }
 
+std::string milliseconds(double ms) {
+  return finite(ms) ? format("%.2f ms", ms) : "(no finite solve time)";
+}
+
 // --- solve_times.png --------------------------------------------------------------------------
 
 cv::Mat solveTimes(const SimRunResult& run) {
@@ -585,8 +589,8 @@ cv::Mat solveTimes(const SimRunResult& run) {
   const LineStyle target_style{chart::colour::kRed, 2, false};
   top = figure.drawLegend(
       {{LegendEntry::Kind::kLine, "solve time", series},
-       {LegendEntry::Kind::kLine, "median " + format("%.2f ms", median), median_style},
-       {LegendEntry::Kind::kLine, "p99 " + format("%.2f ms", p99), p99_style},
+       {LegendEntry::Kind::kLine, "median " + milliseconds(median), median_style},
+       {LegendEntry::Kind::kLine, "p99 " + milliseconds(p99), p99_style},
        {LegendEntry::Kind::kLine, format("target %.1f ms (130 Hz)", kSolveTargetMs), target_style},
        {LegendEntry::Kind::kMarker, "above the axis", {chart::colour::kBlue}, Marker::kTriangleUp}},
       top);

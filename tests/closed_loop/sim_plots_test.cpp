@@ -144,6 +144,19 @@ TEST(SimPlots, WritesNoSolveTimesForTheIkBaseline) {
   EXPECT_TRUE(std::filesystem::exists(dir / "body_trajectory.png"));
 }
 
+TEST(SimPlots, ReplacesThePlotsOfAnEarlierRun) {
+  test::TempDir dir;
+  writeSimPlots(crawlRun(ControllerKind::kMpc), SimPlotLimits{}, dir.path().string());
+  const SimPlot first = readSimPlotPng(dir / "contact_forces.png");
+  SimRunResult run = crawlRun(ControllerKind::kMpc);
+  addConeViolation(run, index(Leg::kLF));
+  writeSimPlots(run, SimPlotLimits{}, dir.path().string());
+  const SimPlot second = readSimPlotPng(dir / "contact_forces.png");
+  EXPECT_EQ(redPixels(first), 0);
+  EXPECT_GT(redPixels(second), 0);
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 5);
+}
+
 TEST(SimPlots, ChartsDifferBetweenRuns) {
   // The pictures depend on the data: a heavier torque on one joint changes the torque chart only.
   SimRunResult run = crawlRun(ControllerKind::kIk);
