@@ -239,6 +239,8 @@ class Mpc::Impl {
     if (have_previous_) shiftPrevious(elapsed_s);
 
     bool fresh = false;
+    bool iterate_finite = false;
+    reference_mismatch_ = false;
     if (inputs_ok) {
       updateKnots(reference);
       if (!have_previous_) coldStart(reference);
@@ -246,6 +248,7 @@ class Mpc::Impl {
       u_ = have_previous_ ? u_shift_ : u_;
       x_[0] = packState(x0);
       fresh = runSolver(start);
+      iterate_finite = fresh;
     }
     const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
     if (fresh) fresh = acceptable();
@@ -265,8 +268,12 @@ class Mpc::Impl {
       have_previous_ = true;
     } else if (have_previous_) {
       solution_.status = MpcStatus::kFailedUsedPrevious;
-      x_prev_ = x_shift_;
-      u_prev_ = u_shift_;
+      // A finite iterate that failed the acceptance test still warm-starts the next tick (so
+      // the iteration keeps converging instead of restarting from the same point); a failed
+      // evaluation leaves the shifted previous solution.
+      const bool keep = iterate_finite && !reference_mismatch_;
+      x_prev_ = keep ? x_ : x_shift_;
+      u_prev_ = keep ? u_ : u_shift_;
       if (finiteState(x0)) x_prev_[0] = packState(x0);
       writeOutputs(x_shift_, u_shift_);
       solution_.cost = std::numeric_limits<double>::quiet_NaN();
@@ -622,10 +629,13 @@ class Mpc::Impl {
     return v;
   }
 
+  // Sets reference_mismatch_ when the measured state's stance feet are off their footholds (the
+  // iterate then answers a reference the robot is not in, and is dropped).
   bool acceptable() {
     double foot0 = 0.0;
     solution_.violation = violations(x_, u_, &foot0);
-    return foot0 <= config_.max_accepted_foot_error_m &&
+    reference_mismatch_ = foot0 > config_.max_accepted_foot_error_m;
+    return !reference_mismatch_ &&
            solution_.violation.dynamics_defect <= config_.max_accepted_defect;
   }
 
@@ -688,6 +698,7 @@ class Mpc::Impl {
   std::vector<InputVector> u_, u_prev_, u_shift_;
   bool have_previous_ = false;
   bool last_converged_ = false;
+  bool reference_mismatch_ = false;
   StateManifold manifold_{ceres::EuclideanManifold<3>(), ceres::EigenQuaternionManifold(),
                           ceres::EuclideanManifold<18>()};
   std::vector<std::unique_ptr<ceres::CostFunction>> dynamics_, stage_;

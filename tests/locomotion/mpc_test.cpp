@@ -251,6 +251,12 @@ TEST(Mpc, UnreachableFootholdIsAFailedSolve) {
   const MpcSolution& sol = mpc.solve(run.state, ref);
   EXPECT_EQ(sol.status, MpcStatus::kFailedUsedPrevious);
   for (const auto& f : sol.f_world_foot) EXPECT_TRUE(f.allFinite());
+  // Once the reference is reachable again the controller recovers within a few ticks.
+  const std::vector<MpcKnot> good = stanceReference(robot, stance, mpc.knotTimes_s(), 0.04);
+  int fresh = 0;
+  for (int i = 0; i < 5; ++i) fresh += isFresh(mpc.solve(run.state, good).status) ? 1 : 0;
+  EXPECT_GE(fresh, 3);
+  EXPECT_TRUE(isFresh(mpc.solve(run.state, good).status));
 }
 
 TEST(Mpc, PayloadAddsItsWeightToTheContactForces) {

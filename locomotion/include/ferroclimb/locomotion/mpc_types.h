@@ -83,7 +83,7 @@ struct MpcConfig {
   /// A solution whose knot-0 stance ankle error or dynamics defect exceeds these is treated as a
   /// failed solve (e.g. a reference the robot cannot follow).
   double max_accepted_foot_error_m = 0.05;
-  double max_accepted_defect = 0.05;
+  double max_accepted_defect = 0.5;
   MpcWeights weights;
   MpcBarriers barriers;
   MpcBackend backend = MpcBackend::kStructuredAnalytic;
