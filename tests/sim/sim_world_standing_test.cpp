@@ -115,3 +115,40 @@ TEST(SimWorld, BodyTouchingTheStructureIsAFall) {
 
 }  // namespace
 }  // namespace ferroclimb
+
+namespace ferroclimb {
+namespace {
+
+class StandingWithPayload : public testing::TestWithParam<std::string> {};
+
+TEST_P(StandingWithPayload, HoldsTheSevenAndAHalfKilogramPayloadForFiveSeconds) {
+  const Scene scene = loadScene(kSource + "/datasets/scenes/" + GetParam() + ".yaml");
+  SimConfig config;
+  config.payload_kg = 7.5;
+  SimWorld world(scene, robot(), config);
+  // The nominal joint targets (holding the posture the payload has already pressed down would lower
+  // the body once more).
+  const auto nominal = robot().nominalJoints();
+  RobotCommand command = holdCommand(&world, MagnetCommand::kOn);
+  for (Leg leg : kAllLegs) {
+    for (int j = 0; j < kJointsPerLeg; ++j) {
+      command.joints[jointIndex(leg, j)].position_rad = nominal[index(leg)][j];
+    }
+  }
+  world.hardware().write(command);
+  const SimTruth start = world.truth();
+  world.step(5.0);
+  const SimTruth end = world.truth();
+  EXPECT_LT((end.T_world_base.translation() - start.T_world_base.translation()).norm(), 0.01);
+  EXPECT_FALSE(world.fell()) << world.fallReason();
+  for (const FootTruth& foot : end.feet) {
+    EXPECT_TRUE(foot.in_contact);
+    EXPECT_LT(foot.normal_pull_N, foot.adhesion_capacity_N);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(SimWorld, StandingWithPayload,
+                         testing::Values("flat_ground", "wall", "ceiling"));
+
+}  // namespace
+}  // namespace ferroclimb

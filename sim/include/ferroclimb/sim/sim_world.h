@@ -56,9 +56,10 @@ struct SimConfig {
   /// keeps friction from building up.
   double contact_stiffness = 50000.0;
   double contact_damping = 450.0;
-  /// MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones): 1 lets a wall
-  /// foot creep ≈ 4 mm/s under its share of the weight, 10 about 0.4 mm/s at no extra cost.
-  double friction_impratio = 10.0;
+  /// MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones): with 1 a wall
+  /// foot creeps ≈ 4 mm/s under its share of the weight, with 10 ≈ 0.4 mm/s, with 100 ≈ 0.04 mm/s,
+  /// at no measurable extra cost.
+  double friction_impratio = 100.0;
   /// Distance below which the magnet already pulls (MuJoCo margin and gap of the pad): the air gap
   /// the EPM bridges just before touch-down.
   double magnet_reach_m = 0.004;
