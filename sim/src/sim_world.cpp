@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -78,6 +79,12 @@ Eigen::Isometry3d poseOf(const mjtNum* pos, const mjtNum* quat_wxyz) {
                    .toRotationMatrix();
   T.translation() = Eigen::Vector3d(pos[0], pos[1], pos[2]);
   return T;
+}
+
+/// Row i of a MuJoCo array with `stride` numbers per row.
+template <typename T>
+T* row(T* base, int stride, int i) {
+  return base + static_cast<std::ptrdiff_t>(stride) * i;
 }
 
 Eigen::Vector3d vec3(const mjtNum* v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
@@ -304,14 +311,11 @@ struct SimWorld::Impl {
 
   void applyFootForce(int l) {
     const LegIds& ids = legs[l];
-    mjtNum* wrench = d->xfrc_applied + 6 * ids.foot_body;
+    mjtNum* wrench = row(d->xfrc_applied, 6, ids.foot_body);
     const Eigen::Vector3d& f = foot_force[l];
     // xfrc_applied acts at the body's centre of mass: add the moment of a force at the face.
-    const Eigen::Vector3d p_face(d->site_xpos[3 * ids.face_site],
-                                 d->site_xpos[3 * ids.face_site + 1],
-                                 d->site_xpos[3 * ids.face_site + 2]);
-    const Eigen::Vector3d p_com(d->xipos[3 * ids.foot_body], d->xipos[3 * ids.foot_body + 1],
-                                d->xipos[3 * ids.foot_body + 2]);
+    const Eigen::Vector3d p_face = vec3(row(d->site_xpos, 3, ids.face_site));
+    const Eigen::Vector3d p_com = vec3(row(d->xipos, 3, ids.foot_body));
     const Eigen::Vector3d torque = (p_face - p_com).cross(f);
     for (int k = 0; k < 3; ++k) {
       wrench[k] = f[k];
@@ -341,8 +345,7 @@ struct SimWorld::Impl {
       if (!contacts[l].touching) continue;
       ++touching;
       const int site = legs[l].face_site;
-      centroid += Eigen::Vector3d(d->site_xpos[3 * site], d->site_xpos[3 * site + 1],
-                                  d->site_xpos[3 * site + 2]);
+      centroid += vec3(row(d->site_xpos, 3, site));
     }
     if (touching == 0) {
       latchFall("no foot touches the structure");
@@ -390,7 +393,7 @@ struct SimWorld::Impl {
     const double tilt_limit = robot.legGeometry().ankle_tilt_limit_rad;
     for (int l = 0; l < kNumLegs; ++l) {
       const LegIds& ids = legs[l];
-      const Eigen::Matrix3d R_world_tibia = rotationOf(d->xmat + 9 * ids.tibia_body);
+      const Eigen::Matrix3d R_world_tibia = rotationOf(row(d->xmat, 9, ids.tibia_body));
       const Eigen::Vector3d axis = R_world_tibia.transpose() * (-n_world[l].normalized());
       // Foot axis after tilts a (about y) then b (about z): (cos a cos b, sin b, -sin a cos b).
       const double a = std::atan2(-axis.z(), axis.x());
@@ -647,8 +650,8 @@ struct SimWorld::Impl {
       const LegIds& ids = legs[l];
       const FootContact& contact = contacts[l];
       FootTruth& foot = t.feet[l];
-      foot.p_world_foot = vec3(d->site_xpos + 3 * ids.face_site);
-      foot.p_world_ankle = vec3(d->xpos + 3 * ids.foot_body);
+      foot.p_world_foot = vec3(row(d->site_xpos, 3, ids.face_site));
+      foot.p_world_ankle = vec3(row(d->xpos, 3, ids.foot_body));
       foot.in_contact = contact.touching;
       foot.solid_index = contact.any ? contact.solid : -1;
       foot.n_world = contact.any ? contact.n_world : Eigen::Vector3d::Zero();
@@ -680,14 +683,14 @@ struct SimWorld::Impl {
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     for (int b = 1; b < m->nbody; ++b) {
       out.mass_kg += m->body_mass[b];
-      c += m->body_mass[b] * vec3(d->xipos + 3 * b);
+      c += m->body_mass[b] * vec3(row(d->xipos, 3, b));
     }
     c /= out.mass_kg;
     Eigen::Matrix3d I = Eigen::Matrix3d::Zero();
     for (int b = 1; b < m->nbody; ++b) {
-      const Eigen::Matrix3d R = rotationOf(d->ximat + 9 * b);
-      const Eigen::Vector3d principal = vec3(m->body_inertia + 3 * b);
-      const Eigen::Vector3d r = vec3(d->xipos + 3 * b) - c;
+      const Eigen::Matrix3d R = rotationOf(row(d->ximat, 9, b));
+      const Eigen::Vector3d principal = vec3(row(m->body_inertia, 3, b));
+      const Eigen::Vector3d r = vec3(row(d->xipos, 3, b)) - c;
       I += R * principal.asDiagonal() * R.transpose() +
            m->body_mass[b] * (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose());
     }
