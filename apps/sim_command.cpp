@@ -7,6 +7,7 @@
 #include <iostream>
 #include <memory>
 #include <numeric>
+#include <sstream>
 
 #include "commands.h"
 #include "ferroclimb/closed_loop/sim_run.h"
@@ -76,6 +77,35 @@ nlohmann::json reportJson(const SimRunResult& r, const std::string& scene_file) 
           {"max_base_position_error_m", r.max_base_position_error_m}};
 }
 
+/// Every recorded sample as CSV (one row per sample), for tools that plot or replay runs.
+std::string traceCsv(const SimRunResult& r) {
+  std::ostringstream out;
+  out << "t_s,x_m,y_m,z_m,x_ref_m,y_ref_m,z_ref_m,qw,qx,qy,qz";
+  for (Leg leg : kAllLegs) {
+    const std::string l = toString(leg);
+    out << "," << l << "_x_m," << l << "_y_m," << l << "_z_m," << l << "_contact," << l << "_stance," << l << "_normal_N," << l << "_tangential_N,"
+        << l << "_capacity_N";
+  }
+  for (int j = 0; j < kNumJoints; ++j) out << ",tau" << j << "_Nm";
+  for (int j = 0; j < kNumJoints; ++j) out << ",dq" << j << "_rad_s";
+  out << "\n";
+  for (const SimSample& s : r.samples) {
+    out << s.t_s << "," << s.p_world_base.x() << "," << s.p_world_base.y() << ","
+        << s.p_world_base.z() << "," << s.p_world_base_ref.x() << "," << s.p_world_base_ref.y()
+        << "," << s.p_world_base_ref.z() << "," << s.q_world_base.w() << "," << s.q_world_base.x()
+        << "," << s.q_world_base.y() << "," << s.q_world_base.z();
+    for (const FootSample& f : s.feet) {
+      out << "," << f.p_world_foot.x() << "," << f.p_world_foot.y() << "," << f.p_world_foot.z()
+          << "," << f.contact << "," << f.planned_stance << "," << f.normal_N << ","
+          << f.tangential_N << "," << f.capacity_N;
+    }
+    for (double v : s.tau_Nm) out << "," << v;
+    for (double v : s.dq_rad_s) out << "," << v;
+    out << "\n";
+  }
+  return out.str();
+}
+
 void runSim(const SimArgs& args) {
   SimRunOptions options;
   if (args.controller == "mpc") {
@@ -100,6 +130,7 @@ void runSim(const SimArgs& args) {
   nlohmann::json plot_names = nlohmann::json::array();
   for (const std::string& p : plots) plot_names.push_back(p.substr(p.find_last_of('/') + 1));
   report["plots"] = plot_names;
+  writeTextAtomically(folder.file("trace.csv"), traceCsv(result));
   writeTextAtomically(folder.file("report.json"), report.dump(2) + "\n");
   folder.commit();
   std::cout << "sim: " << scene.name << " with " << args.controller << ": "

@@ -117,6 +117,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     for (Leg leg : kAllLegs) {
       const FootTruth& f = truth.feet[index(leg)];
       FootSample& fs = s.feet[index(leg)];
+      fs.p_world_foot = f.p_world_foot;
       fs.contact = f.in_contact;
       fs.planned_stance = tel.stance[index(leg)];
       const Eigen::Vector3d nf = f.n_world;

@@ -245,6 +245,31 @@ RigidBodyProperties RobotModel::rigidBody(const std::array<Eigen::Vector3d, kNum
   return out;
 }
 
+Eigen::Vector3d RobotModel::legGravityTorques(Leg l, const Eigen::Vector3d& q,
+                                              const Eigen::Vector3d& g_base) const {
+  const LegKinematics& leg = legs_[index(l)];
+  // Potential energy V(q) = −Σ m_i gᵀ p_i(q); the holding torque is ∂V/∂q (central differences:
+  // the points are smooth in q and this keeps one definition of where the masses sit).
+  auto energy = [&](const Eigen::Vector3d& qq) {
+    const Eigen::Vector3d pitch = leg.hipPitch_base(qq), knee = leg.knee_base(qq),
+                          ankle = leg.ankle_base(qq);
+    const Eigen::Vector3d weighted = actuator_.mass_kg * (pitch + knee) +
+                                     0.5 * leg_link_mass_kg_ * (0.5 * (pitch + knee)) +
+                                     0.5 * leg_link_mass_kg_ * (0.5 * (knee + ankle)) +
+                                     foot_mass_kg_ * ankle;
+    return -g_base.dot(weighted);
+  };
+  Eigen::Vector3d tau;
+  constexpr double h = 1e-6;
+  for (int j = 0; j < 3; ++j) {
+    Eigen::Vector3d a = q, b = q;
+    a[j] += h;
+    b[j] -= h;
+    tau[j] = (energy(a) - energy(b)) / (2.0 * h);
+  }
+  return tau;
+}
+
 RigidBodyProperties RobotModel::rigidBodyAtNominalStance() const {
   return rigidBody(nominalJoints());
 }

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/locomotion/mpc.h"
@@ -85,11 +86,33 @@ struct CrawlController::Impl {
   int on_sent_step = -1;
   double liftoff_wait_since_s = -1.0;
   double push_baseline_N = 0.0;
+  double contact_signal_s = 0.0;
   int push_samples = 0;
   bool refused_this_step = false;
 
   std::array<Eigen::Vector3d, kNumLegs> q_target{}, dq_target{}, tau_ff{};
   std::array<Eigen::Vector3d, kNumLegs> q_hold{};
+  /// Where each stance ankle is held (the planned ankle, or where a late foot touched).
+  std::array<Eigen::Vector3d, kNumLegs> stance_ankle{};
+  std::array<double, kNumLegs> touchdown_time{};
+  /// Legs the estimator takes as fixed points: in stance and settled since touchdown.
+  std::array<bool, kNumLegs> anchored{};
+
+  /// A foot that just touched down (possibly on an edge, still flattening) becomes a fixed point of
+  /// the leg odometry only after settle time; then it is anchored where the estimate puts it.
+  void updateAnchors(double t) {
+    for (Leg leg : kAllLegs) {
+      const int i = index(leg);
+      if (!stance[i]) {
+        anchored[i] = false;
+      } else if (!anchored[i] && t - touchdown_time[i] >= config.touchdown_settle_s) {
+        estimator.touchdown(leg);
+        anchored[i] = true;
+      }
+    }
+  }
+  Eigen::Vector3d body_error_integral_p = Eigen::Vector3d::Zero();
+  Eigen::Vector3d body_error_integral_r = Eigen::Vector3d::Zero();
   bool holding = false;
 
   std::unique_ptr<Mpc> mpc;
@@ -148,7 +171,7 @@ struct CrawlController::Impl {
       MagnetTrack& m = magnets[index(leg)];
       if (!stance[index(leg)] || leg == lifting_next) continue;
       if (m.on && magnetCycleDone(leg, t) && magnetFraction(leg, t) < 1.0 &&
-          supportHolds(leg, t, true)) {
+          supportHolds(leg, t, false)) {
         commandMagnet(leg, false, t);
         m.remagnetise = true;
       } else if (!m.on && m.remagnetise && magnetCycleDone(leg, t)) {
@@ -171,7 +194,7 @@ struct CrawlController::Impl {
       SupportContact& c = contacts[i];
       c.active = true;
       c.n_world = ps.feet[i].n_world.normalized();
-      c.p_world = estimator.stanceAnkle_world(leg) - footLength() * c.n_world;
+      c.p_world = stance_ankle[i] - footLength() * c.n_world;
       c.friction_coefficient = robot.magnet().friction_coefficient();
       c.adhesion_N = leg == without ? 0.0 : allowedAdhesion(leg, t, ps.feet[i].quality);
     }
@@ -280,12 +303,29 @@ struct CrawlController::Impl {
         push_baseline_N = push_samples == 0 ? push : 0.9 * push_baseline_N + 0.1 * push;
         ++push_samples;
       }
-      if (progress >= config.touchdown_min_progress &&
-          push - push_baseline_N >= config.touchdown_force_N) {
+      // Blocked by the surface: the ankle stays behind its reference, which keeps descending
+      // along the normal at the end of the swing and during the touchdown search.
+      const Eigen::Vector3d n_to = step.to.n_world.normalized();
+      const double gap = n_to.dot(estimator.ankle_world(leg) - schedule.foot(leg, t).ankle_world.p);
+      const bool contact_signal = (progress >= config.touchdown_min_progress &&
+                                   push - push_baseline_N >= config.touchdown_force_N) ||
+                                  (progress >= 1.0 && gap >= config.touchdown_gap_m);
+      // The signal must persist: swing dynamics give short torque spikes.
+      contact_signal_s = contact_signal ? contact_signal_s + config.tick_period_s : 0.0;
+      if (contact_signal_s >= config.touchdown_persistence_s) {
+        contact_signal_s = 0.0;
         stance[index(leg)] = true;
+        // Pulses that completed before the detected touchdown may have fired in the air.
         magnets[index(leg)].contact_since_s = t;
         push_samples = 0;
-        estimator.touchdown(leg);
+        // Short of the planned ankle position the pad touched with an edge (the passive ankle
+        // tilts in the air): the stance presses it flat at the planned position. Beyond it (a late
+        // touchdown on a surface lower than planned) the foot stays where it touched.
+        const Eigen::Vector3d target = step.to.p_world + footLength() * n_to;
+        stance_ankle[index(leg)] = n_to.dot(estimator.ankle_world(leg) - target) > 0.0
+                                       ? target
+                                       : estimator.ankle_world(leg);
+        touchdown_time[index(leg)] = t;
         if (on_sent_step < p.step) {
           commandMagnet(leg, true, t);
           on_sent_step = p.step;
@@ -313,18 +353,68 @@ struct CrawlController::Impl {
   FootReference ankleReference(Leg leg, double t, bool in_stance_now) const {
     FootReference ref = schedule.foot(leg, t);
     if (in_stance_now && ref.stance) {
-      ref.ankle_world.p = estimator.stanceAnkle_world(leg);
+      ref.ankle_world.p = stance_ankle[index(leg)];
       ref.ankle_world.v.setZero();
     }
     return ref;
   }
 
-  bool ikTargets(const BodyReference& body, double t) {
-    const Eigen::Isometry3d T_base_world = body.T_world_base.inverse();
-    const Eigen::Matrix3d R_bw = T_base_world.linear();
+  /// Stance legs move the body along its reference; swing legs place their foot in the world,
+  /// from where the body really is (a body sagging on compliant joints must not make the foot land
+  /// short of the surface).
+  bool ikTargets(const BodyReference& body_reference, double t) {
+    // The body's pose error from the estimate, fed back (proportional + integral) into the pose
+    // the stance legs are solved for: joint compliance would otherwise let the body sag below its
+    // reference on walls and ceilings, and a landing foot would fall short of the surface.
+    const Eigen::Vector3d e_p =
+        body_reference.T_world_base.translation() - telemetry.estimate.T_world_base.translation();
+    const Eigen::AngleAxisd e_aa(body_reference.T_world_base.linear() *
+                                 telemetry.estimate.T_world_base.linear().transpose());
+    const Eigen::Vector3d e_r = e_aa.axis() * e_aa.angle();
+    const double dt = config.tick_period_s;
+    body_error_integral_p += config.ik_body_ki_per_s * dt * e_p;
+    body_error_integral_r += config.ik_body_ki_per_s * dt * e_r;
+    const double limit = config.ik_body_correction_limit_m;
+    if (body_error_integral_p.norm() > limit)
+      body_error_integral_p *= limit / body_error_integral_p.norm();
+    if (body_error_integral_r.norm() > 5.0 * limit) {
+      body_error_integral_r *= 5.0 * limit / body_error_integral_r.norm();
+    }
+    BodyReference reference = body_reference;
+    Eigen::Vector3d dp = config.ik_body_kp * e_p + body_error_integral_p;
+    if (dp.norm() > limit) dp *= limit / dp.norm();
+    Eigen::Vector3d dr = config.ik_body_kp * e_r + body_error_integral_r;
+    if (dr.norm() > 5.0 * limit) dr *= 5.0 * limit / dr.norm();
+    reference.T_world_base.translation() += dp;
+    if (dr.norm() > 1e-12) {
+      reference.T_world_base.linear() =
+          Eigen::AngleAxisd(dr.norm(), dr.normalized()).toRotationMatrix() *
+          reference.T_world_base.linear();
+    }
+    BodyReference measured;
+    measured.T_world_base = telemetry.estimate.T_world_base;
+    measured.v_world_base = telemetry.estimate.v_world_base;
+    measured.w_world_base = telemetry.estimate.T_world_base.linear() * telemetry.estimate.w_base;
     bool all_ok = true;
     for (Leg leg : kAllLegs) {
       const int i = index(leg);
+      // A foot that just landed is placed from where the body is, like a swing foot, until it is
+      // anchored; then its leg takes its share of the load over load_transfer_s by moving to the
+      // pose the stance legs are solved for (the others are compressed by the body's weight).
+      BodyReference body = stance[i] ? reference : measured;
+      if (stance[i]) {
+        const double since = t - touchdown_time[i] - config.touchdown_settle_s;
+        const double beta =
+            anchored[i] ? std::clamp(since / config.load_transfer_s, 0.0, 1.0) : 0.0;
+        if (beta < 1.0) {
+          body.T_world_base =
+              interpolateBodyPose(measured.T_world_base, reference.T_world_base, beta);
+          body.v_world_base.setZero();
+          body.w_world_base.setZero();
+        }
+      }
+      const Eigen::Isometry3d T_base_world = body.T_world_base.inverse();
+      const Eigen::Matrix3d R_bw = T_base_world.linear();
       const FootReference ref = ankleReference(leg, t, stance[i]);
       const Eigen::Vector3d p_base = T_base_world * ref.ankle_world.p;
       const IkResult ik = robot.leg(leg).inverse(p_base);
@@ -488,7 +578,10 @@ void CrawlController::start(const RobotMeasurement& m) {
     d.magnets[index(leg)] = MagnetTrack{};
   }
   d.estimator.reset(ankles);
-  d.telemetry.estimate = d.estimator.update(m, d.stance);
+  d.stance_ankle = ankles;
+  d.anchored.fill(true);
+  d.touchdown_time.fill(-1e9);
+  d.telemetry.estimate = d.estimator.update(m, d.anchored);
   d.phase = 0;
   d.holding = false;
   d.telemetry.mode = ControllerMode::kWalking;
@@ -513,8 +606,9 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
       d.enterHold(HoldReason::kHardwareFault, m);
     }
   }
-  tel.estimate = d.estimator.update(m, d.stance);
+  tel.estimate = d.estimator.update(m, d.anchored);
   if (!d.holding && tel.mode == ControllerMode::kWalking) d.advance(t, m);
+  d.updateAnchors(t);
   tel.phase = d.phase;
   tel.stance = d.stance;
   tel.reference = d.schedule.body(t);
@@ -525,6 +619,22 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
     } else if (!d.ikTargets(tel.reference, t)) {
       // A leg's reference is out of reach: keep its last target; tolerated for a few ticks.
     }
+  }
+  // Each leg's own weight on its motors is compensated: for a foot in the air (so that the swing
+  // tracks without sag and the touchdown signals see only the contact) and, with the IK baseline,
+  // in stance too (its PID alone would let a leg sag off a ceiling before its magnet holds). The
+  // MPC's stance torques already carry the legs' weight as part of the rigid body.
+  const Eigen::Vector3d g_base = tel.estimate.T_world_base.linear().transpose() * d.gravity;
+  for (Leg leg : kAllLegs) {
+    const int i = index(leg);
+    const bool mpc_stance =
+        d.stance[i] && d.config.source == JointTargetSource::kMpc && d.have_solution;
+    if (d.holding || mpc_stance) continue;
+    const Eigen::Vector3d g_tau = d.robot.legGravityTorques(leg, tel.estimate.q_legs[i], g_base);
+    d.tau_ff[i] =
+        (d.stance[i] && d.config.source == JointTargetSource::kMpc ? d.tau_ff[i]
+                                                                   : Eigen::Vector3d::Zero()) +
+        g_tau;
   }
   d.writeCommand(command);
   return tel;

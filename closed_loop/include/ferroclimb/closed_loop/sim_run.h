@@ -31,6 +31,7 @@ struct SimRunOptions {
 
 /// One foot at one recorded instant, from the simulation's ground truth.
 struct FootSample {
+  Eigen::Vector3d p_world_foot = Eigen::Vector3d::Zero();  ///< magnet face centre (truth)
   bool contact = false;
   bool planned_stance = true;
   double normal_N = 0.0;       ///< contact force along the surface normal: > 0 pushes, < 0 pulls

@@ -92,6 +92,10 @@ class RobotModel {
   /// hip pitch, knee) and every foot's axis along `n_base` (the surface normal in the base frame).
   RigidBodyProperties rigidBody(const std::array<Eigen::Vector3d, kNumLegs>& q,
                                 const Eigen::Vector3d& n_base = Eigen::Vector3d::UnitZ()) const;
+  /// Joint torques that hold leg `leg` at `q` against gravity `g_base` (base axes) when its foot
+  /// is free: τ = −Σ m_i J_iᵀ g over the leg's moving masses (actuators, links, foot). N·m.
+  Eigen::Vector3d legGravityTorques(Leg leg, const Eigen::Vector3d& q,
+                                    const Eigen::Vector3d& g_base) const;
   /// rigidBody() at the nominal stance.
   RigidBodyProperties rigidBodyAtNominalStance() const;
 

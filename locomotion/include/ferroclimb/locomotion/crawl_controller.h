@@ -36,8 +36,14 @@ struct CrawlControllerConfig {
   /// Motor-controller gains for legs in stance and in swing.
   double kp_stance_Nm_per_rad = 150.0;
   double kd_stance_Nm_s_per_rad = 3.0;
-  double kp_swing_Nm_per_rad = 60.0;
-  double kd_swing_Nm_s_per_rad = 1.5;
+  double kp_swing_Nm_per_rad = 150.0;
+  double kd_swing_Nm_s_per_rad = 3.0;
+  /// IK baseline: the body pose error (reference − estimate) is fed back into the pose the stance
+  /// legs are solved for, with these gains; the correction is limited to this many metres (and
+  /// five times as many radians).
+  double ik_body_kp = 1.0;
+  double ik_body_ki_per_s = 3.0;
+  double ik_body_correction_limit_m = 0.03;
   /// Payload on the body (the MPC and the support check model it).
   double payload_kg = 0.0;
   Eigen::Vector3d payload_position_base = Eigen::Vector3d(0.0, 0.0, 0.08);
@@ -47,11 +53,21 @@ struct CrawlControllerConfig {
   double support_cone_shrink = 0.1;
   /// Touchdown: after this fraction of the swing, the foot pushes on the surface with
   /// touchdown_force_N more than it did early in the swing (estimated from the joint torques).
-  double touchdown_min_progress = 0.6;
+  double touchdown_min_progress = 0.8;
   double touchdown_force_N = 15.0;
+  /// ... or, at the end of the swing and during the search, the ankle stays this far behind its
+  /// descending reference.
+  double touchdown_gap_m = 0.004;
+  /// A landed foot counts as a fixed point of the leg odometry after this long (it may land on an
+  /// edge of its pad and flatten first).
+  double touchdown_settle_s = 0.25;
+  /// ... and then takes its share of the load over this long.
+  double load_transfer_s = 0.2;
+  /// Either signal must hold this long.
+  double touchdown_persistence_s = 0.02;
   /// The landing magnet is commanded on no earlier than the schedule's lead and only once the
   /// ankle is this close to the surface (pulses fired in the air do not count).
-  double magnet_on_distance_m = 0.01;
+  double magnet_on_distance_m = 0.003;
   /// A lift-off held back longer than this (the remaining feet cannot hold the robot) is a fault.
   double max_liftoff_wait_s = 4.0;
   /// This many MPC failures in a row put the robot in the safe hold.

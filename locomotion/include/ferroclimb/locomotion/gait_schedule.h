@@ -34,7 +34,7 @@ struct GaitConfig {
   double magnet_off_lead_s = 0.35;
   /// Late touchdown: the ankle keeps descending along the normal at this speed for at most this
   /// depth before the touchdown counts as missed.
-  double touchdown_search_speed_m_s = 0.05;
+  double touchdown_search_speed_m_s = 0.08;
   double touchdown_search_depth_m = 0.03;
 
   /// The magnet timings of `magnet` (switch-off time as the off lead).

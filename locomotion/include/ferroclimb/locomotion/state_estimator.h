@@ -32,6 +32,11 @@ class StateEstimator {
   const BaseEstimate& update(const RobotMeasurement& m, const std::array<bool, kNumLegs>& stance);
   /// Records a touchdown: the ankle's world position from the current estimate.
   void touchdown(Leg leg);
+  /// Records a touchdown at a known ankle position (the planned one, when the foot touched with
+  /// its edge short of it and the stance will press it flat there).
+  void touchdownAt(Leg leg, const Eigen::Vector3d& p_world_ankle) {
+    p_world_ankle_[index(leg)] = p_world_ankle;
+  }
   const BaseEstimate& estimate() const { return estimate_; }
   const Eigen::Vector3d& stanceAnkle_world(Leg leg) const { return p_world_ankle_[index(leg)]; }
   /// The ankle of `leg` in the world by the current estimate and its measured joints.
