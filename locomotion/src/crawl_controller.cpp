@@ -6,8 +6,8 @@
 #include <cstdio>
 
 #include "ferroclimb/core/errors.h"
-#include "ferroclimb/locomotion/mpc.h"
 #include "ferroclimb/locomotion/support_check.h"
+#include "mpc_tracker.h"
 
 namespace ferroclimb {
 
@@ -64,8 +64,9 @@ struct CrawlController::Impl {
       mc.payload_kg = config.payload_kg;
       mc.payload_position_base = config.payload_position_base;
       mc.tick_period_s = config.mpc_period_s;
-      mpc = std::make_unique<Mpc>(robot, mc);
-      knots.resize(mpc->knotTimes_s().size());
+      mpc = std::make_unique<MpcTracker>(robot, mc, config.adhesion_safety_factor,
+                                         config.mpc_period_s, config.tick_period_s,
+                                         config.max_consecutive_solver_failures, gravity);
     }
   }
 
@@ -115,13 +116,8 @@ struct CrawlController::Impl {
   Eigen::Vector3d body_error_integral_r = Eigen::Vector3d::Zero();
   bool holding = false;
 
-  std::unique_ptr<Mpc> mpc;
-  std::vector<MpcKnot> knots;
-  double last_solve_s = -1e9;
+  std::unique_ptr<MpcTracker> mpc;
   bool have_solution = false;
-  double solution_time_s = 0.0;
-  std::array<Eigen::Vector3d, kNumLegs> q_at_solve{}, dq_solution{};
-  int consecutive_failures = 0;
 
   double footLength() const { return robot.legGeometry().foot_length_m; }
 
@@ -435,109 +431,33 @@ struct CrawlController::Impl {
     return all_ok;
   }
 
-  void fillKnots(double t) {
-    const std::vector<double>& times = mpc->knotTimes_s();
-    const MagnetParams& mp = robot.magnet();
-    for (size_t k = 0; k < times.size(); ++k) {
-      const double tk = t + times[k];
-      const BodyReference body = schedule.body(tk);
-      MpcKnot& knot = knots[k];
-      knot.p_world_base = body.T_world_base.translation();
-      knot.q_world_base = Eigen::Quaterniond(body.T_world_base.linear());
-      knot.v_world_base = body.v_world_base;
-      knot.w_base = body.T_world_base.linear().transpose() * body.w_world_base;
-      knot.gravity_world = gravity;
-      const Eigen::Isometry3d T_base_world = body.T_world_base.inverse();
-      for (Leg leg : kAllLegs) {
-        const int i = index(leg);
-        // Now: the controller's own contact state; later: the schedule's.
-        const bool stance_k = k == 0 ? stance[i] : schedule.inStance(leg, tk);
-        const FootReference ref = ankleReference(leg, tk, stance_k && stance[i]);
-        MpcLegReference& lr = knot.legs[i];
-        lr.stance = stance_k;
-        lr.n_world = ref.n_world;
-        lr.p_world_foot = ref.ankle_world.p - footLength() * ref.n_world;
-        lr.v_world_foot = ref.ankle_world.v;
-        lr.friction_coefficient = mp.friction_coefficient();
-        // Adhesion the magnet will have then, by the commands sent and planned.
-        double adhesion = 0.0;
-        if (stance_k) {
-          if (stance[i]) {
-            adhesion = allowedAdhesion(leg, tk, ref.quality);
-            // A release planned within the horizon.
-            const GaitPhase& p = schedule.phases()[phase];
-            if (p.type == PhaseType::kShift && schedule.plan().steps[p.step].leg == leg &&
-                tk >= schedule.magnetOffTime_s(p.step) + mp.switch_off_s) {
-              adhesion = 0.0;
-            }
-          } else {
-            // Lands later in the horizon: full force two pulses after its touchdown.
-            const double since = ref.since_touchdown_s;
-            adhesion = since >= mp.pulses_for_full_force * mp.switch_on_s
-                           ? mp.normal_hold_N * ref.quality / config.adhesion_safety_factor
-                           : 0.0;
-          }
-        }
-        lr.adhesion_N = adhesion;
-        lr.recent_touchdown =
-            stance_k && ref.since_touchdown_s < mp.pulses_for_full_force * mp.switch_on_s;
-        const IkResult ik = robot.leg(leg).inverse(T_base_world * ref.ankle_world.p);
-        for (int j = 0; j < kJointsPerLeg; ++j) {
-          knot.q_joints[jointIndex(leg, j)] =
-              ik.status == IkStatus::kOk ? ik.q[j] : telemetry.estimate.q_legs[i][j];
-        }
-      }
-    }
-  }
-
   void mpcTargets(double t, const RobotMeasurement& m) {
-    telemetry.mpc_solved_this_tick = false;
-    if (t - last_solve_s >= config.mpc_period_s - 1e-9) {
-      fillKnots(t);
-      MpcState x0;
-      x0.p_world_base = telemetry.estimate.T_world_base.translation();
-      x0.q_world_base = Eigen::Quaterniond(telemetry.estimate.T_world_base.linear());
-      x0.v_world_base = telemetry.estimate.v_world_base;
-      x0.w_base = telemetry.estimate.w_base;
-      for (int i = 0; i < kNumJoints; ++i) x0.q_joints[i] = m.joints[i].position_rad;
-      const double elapsed = have_solution ? t - last_solve_s : -1.0;
-      const MpcSolution& sol = mpc->solve(x0, knots, elapsed);
-      last_solve_s = t;
-      telemetry.mpc_solved_this_tick = true;
-      telemetry.mpc_solve_ms = sol.solve_time_ms;
-      telemetry.mpc_iterations = sol.iterations;
-      telemetry.mpc_failed = !isFresh(sol.status);
-      if (sol.status == MpcStatus::kFailedNoPrevious) {
-        ++consecutive_failures;
-      } else if (!isFresh(sol.status)) {
-        ++consecutive_failures;
-      } else {
-        consecutive_failures = 0;
-      }
-      if (consecutive_failures >= config.max_consecutive_solver_failures ||
-          sol.status == MpcStatus::kFailedNoPrevious) {
-        enterHold(HoldReason::kSolverFailure, m);
-        return;
-      }
-      for (Leg leg : kAllLegs) {
-        const int i = index(leg);
-        for (int j = 0; j < kJointsPerLeg; ++j) {
-          q_at_solve[i][j] = x0.q_joints[jointIndex(leg, j)];
-          dq_solution[i][j] = sol.dq_joints[jointIndex(leg, j)];
-          tau_ff[i][j] = stance[i] ? sol.tau_joints[jointIndex(leg, j)] : 0.0;
-        }
-        telemetry.f_world_planned[i] = sol.f_world_foot[i];
-      }
-      solution_time_s = t;
-      have_solution = true;
+    MpcTrackerInput in;
+    in.t_s = t;
+    in.measurement = &m;
+    in.estimate = &telemetry.estimate;
+    in.schedule = &schedule;
+    in.phase = phase;
+    in.stance = stance;
+    in.stance_ankle_world = stance_ankle;
+    in.allowed_adhesion_N = [this](Leg leg, double when, double quality) {
+      return allowedAdhesion(leg, when, quality);
+    };
+    const MpcTrackerOutput& out = mpc->update(in);
+    telemetry.mpc_solved_this_tick = out.solved_this_tick;
+    telemetry.mpc_solve_ms = out.solve_ms;
+    telemetry.mpc_iterations = out.iterations;
+    telemetry.mpc_failed = out.failed;
+    if (out.fatal) {
+      enterHold(HoldReason::kSolverFailure, m);
+      return;
     }
-    // Between solves the set-point follows the solution's joint velocity.
-    const double dt = t - solution_time_s + config.tick_period_s;
-    for (Leg leg : kAllLegs) {
-      const int i = index(leg);
-      q_target[i] = q_at_solve[i] + dq_solution[i] * dt;
-      dq_target[i] = dq_solution[i];
-    }
+    have_solution = out.have_solution;
+    if (!have_solution) return;
+    q_target = out.q;
+    dq_target = out.dq;
+    tau_ff = out.tau_ff;
+    telemetry.f_world_planned = out.f_world;
   }
 
   void writeCommand(RobotCommand* cmd) {
@@ -588,7 +508,6 @@ void CrawlController::start(const RobotMeasurement& m) {
   d.telemetry.hold_reason = HoldReason::kNone;
   if (d.mpc) d.mpc->reset();
   d.have_solution = false;
-  d.last_solve_s = -1e9;
 }
 
 const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
