@@ -4,12 +4,14 @@
 // friction cones, joint torque and speed distributions, body trajectory, MPC solve times).
 
 #include <algorithm>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <numeric>
 #include <sstream>
 
 #include "commands.h"
+#include "ferroclimb/closed_loop/sim_plots.h"
 #include "ferroclimb/closed_loop/sim_run.h"
 #include "ferroclimb/core/atomic_file.h"
 #include "ferroclimb/core/errors.h"
@@ -125,7 +127,12 @@ void runSim(const SimArgs& args) {
   const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
   AtomicFolder folder(args.out, "report.json");
   const SimRunResult result = runSimulation(scene, robot, options);
-  const std::vector<std::string> plots;
+  SimPlotLimits limits;
+  limits.peak_torque_Nm = robot.actuator().peak_torque_Nm;
+  limits.max_speed_rad_s = robot.actuator().max_speed_rad_s;
+  limits.normal_hold_N = robot.magnet().normal_hold_N;
+  const std::vector<std::string> plots = writeSimPlots(
+      result, limits, std::filesystem::path(folder.file("report.json")).parent_path().string());
   nlohmann::json report = reportJson(result, scene_file);
   nlohmann::json plot_names = nlohmann::json::array();
   for (const std::string& p : plots) plot_names.push_back(p.substr(p.find_last_of('/') + 1));
