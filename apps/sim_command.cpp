@@ -32,6 +32,7 @@ struct SimArgs {
   double speed_m_s = 0.0;
   std::string out;
   bool quiet = false;
+  std::string state = "truth";
 };
 
 double percentile(std::vector<double> v, double p) {
@@ -82,11 +83,11 @@ nlohmann::json reportJson(const SimRunResult& r, const std::string& scene_file) 
 /// Every recorded sample as CSV (one row per sample), for tools that plot or replay runs.
 std::string traceCsv(const SimRunResult& r) {
   std::ostringstream out;
-  out << "t_s,x_m,y_m,z_m,x_ref_m,y_ref_m,z_ref_m,qw,qx,qy,qz";
+  out << "t_s,x_m,y_m,z_m,x_ref_m,y_ref_m,z_ref_m,x_est_m,y_est_m,z_est_m,qw,qx,qy,qz";
   for (Leg leg : kAllLegs) {
     const std::string l = toString(leg);
-    out << "," << l << "_x_m," << l << "_y_m," << l << "_z_m," << l << "_contact," << l << "_stance," << l << "_normal_N," << l << "_tangential_N,"
-        << l << "_capacity_N";
+    out << "," << l << "_x_m," << l << "_y_m," << l << "_z_m," << l << "_contact," << l
+        << "_stance," << l << "_normal_N," << l << "_tangential_N," << l << "_capacity_N";
   }
   for (int j = 0; j < kNumJoints; ++j) out << ",tau" << j << "_Nm";
   for (int j = 0; j < kNumJoints; ++j) out << ",dq" << j << "_rad_s";
@@ -94,8 +95,9 @@ std::string traceCsv(const SimRunResult& r) {
   for (const SimSample& s : r.samples) {
     out << s.t_s << "," << s.p_world_base.x() << "," << s.p_world_base.y() << ","
         << s.p_world_base.z() << "," << s.p_world_base_ref.x() << "," << s.p_world_base_ref.y()
-        << "," << s.p_world_base_ref.z() << "," << s.q_world_base.w() << "," << s.q_world_base.x()
-        << "," << s.q_world_base.y() << "," << s.q_world_base.z();
+        << "," << s.p_world_base_ref.z() << "," << s.p_world_base_est.x() << ","
+        << s.p_world_base_est.y() << "," << s.p_world_base_est.z() << "," << s.q_world_base.w()
+        << "," << s.q_world_base.x() << "," << s.q_world_base.y() << "," << s.q_world_base.z();
     for (const FootSample& f : s.feet) {
       out << "," << f.p_world_foot.x() << "," << f.p_world_foot.y() << "," << f.p_world_foot.z()
           << "," << f.contact << "," << f.planned_stance << "," << f.normal_N << ","
@@ -122,6 +124,10 @@ void runSim(const SimArgs& args) {
   options.payload_kg = args.payload_kg;
   options.speed_m_s = args.speed_m_s;
   options.progress = !args.quiet;
+  if (args.state != "truth" && args.state != "legs") {
+    throw InputError("sim: --state must be truth or legs, not '" + args.state + "'");
+  }
+  options.leg_odometry = args.state == "legs";
   const std::string scene_file = resolveScene(args.scene);
   const Scene scene = loadScene(scene_file);
   const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
@@ -168,6 +174,9 @@ void addSimCommand(CLI::App& app) {
                   "body speed limit, m/s (default 0: as fast as the controller sustains)");
   cmd->add_option("--robot", args->robot, "robot configuration (default config/magnecko.yaml)");
   cmd->add_option("--out", args->out, "output folder (report.json, plots)")->required();
+  cmd->add_option("--state", args->state,
+                  "body state for the controller: truth (the simulator's, default) | legs (the "
+                  "leg-odometry estimator)");
   cmd->add_flag("--quiet", args->quiet, "no progress line");
   cmd->callback([args] { runSim(*args); });
 }

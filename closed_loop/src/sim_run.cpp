@@ -109,6 +109,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     s.t_s = truth.time_s;
     s.p_world_base = truth.T_world_base.translation();
     s.p_world_base_ref = tel.reference.T_world_base.translation();
+    s.p_world_base_est = tel.estimate.T_world_base.translation();
     s.q_world_base = Eigen::Quaterniond(truth.T_world_base.linear());
     for (int i = 0; i < kNumJoints; ++i) {
       s.tau_Nm[i] = truth.tau[i];
@@ -133,7 +134,15 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
   double hold_since = -1.0;
   while (world.time_s() < options.duration_s - 1e-9) {
     status = hardware.read(&measurement);
-    const ControllerTelemetry& tel = controller.update(measurement, status, &command);
+    BaseEstimate truth_state;
+    if (!options.leg_odometry) {
+      const SimTruth now = world.truth();
+      truth_state.T_world_base = now.T_world_base;
+      truth_state.v_world_base = now.v_world_base;
+      truth_state.w_base = now.T_world_base.linear().transpose() * now.w_world_base;
+    }
+    const ControllerTelemetry& tel = controller.update(
+        measurement, status, &command, options.leg_odometry ? nullptr : &truth_state);
     hardware.write(command);
     if (tel.mpc_solved_this_tick) {
       solve_ms.push_back(tel.mpc_solve_ms);

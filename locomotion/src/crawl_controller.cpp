@@ -512,7 +512,8 @@ void CrawlController::start(const RobotMeasurement& m) {
 
 const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
                                                    const HardwareStatus& status,
-                                                   RobotCommand* command) {
+                                                   RobotCommand* command,
+                                                   const BaseEstimate* base_state) {
   Impl& d = *impl_;
   const double t = m.time_s;
   ControllerTelemetry& tel = d.telemetry;
@@ -525,7 +526,12 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
       d.enterHold(HoldReason::kHardwareFault, m);
     }
   }
-  tel.estimate = d.estimator.update(m, d.anchored);
+  d.estimator.update(m, d.anchored);
+  if (base_state != nullptr) {
+    d.estimator.setBaseState(base_state->T_world_base, base_state->v_world_base,
+                             base_state->w_base);
+  }
+  tel.estimate = d.estimator.estimate();
   if (!d.holding && tel.mode == ControllerMode::kWalking) d.advance(t, m);
   d.updateAnchors(t);
   tel.phase = d.phase;

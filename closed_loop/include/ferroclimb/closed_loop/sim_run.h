@@ -27,6 +27,9 @@ struct SimRunOptions {
   double speed_m_s = 0.0;      ///< body speed limit; 0: as fast as the controller sustains
   double record_period_s = 0.01;
   bool progress = true;        ///< a progress line on stderr
+  /// Where the controller's body state comes from: the simulator's ground truth (default), or
+  /// the controller's own leg-odometry estimator (IMU + joint encoders + footholds).
+  bool leg_odometry = false;
 };
 
 /// One foot at one recorded instant, from the simulation's ground truth.
@@ -44,6 +47,7 @@ struct SimSample {
   double t_s = 0.0;
   Eigen::Vector3d p_world_base = Eigen::Vector3d::Zero();      ///< truth
   Eigen::Vector3d p_world_base_ref = Eigen::Vector3d::Zero();  ///< the gait's reference
+  Eigen::Vector3d p_world_base_est = Eigen::Vector3d::Zero();  ///< the controller's estimate
   Eigen::Quaterniond q_world_base = Eigen::Quaterniond::Identity();
   std::array<double, kNumJoints> tau_Nm{};     ///< joint torques (the motors' output)
   std::array<double, kNumJoints> dq_rad_s{};   ///< joint speeds

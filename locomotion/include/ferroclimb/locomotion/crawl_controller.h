@@ -115,9 +115,12 @@ class CrawlController {
 
   /// Starts the plan at the measurement's time: the robot stands in the plan's first stance.
   void start(const RobotMeasurement& measurement);
-  /// One tick: `status` is what the hardware's read() returned. Fills `command`.
+  /// One tick: `status` is what the hardware's read() returned. Fills `command`. The body's
+  /// pose and twist come from the leg-odometry estimator, or from `base_state` when given (a
+  /// simulator's ground truth; its q_legs/dq_legs are ignored).
   const ControllerTelemetry& update(const RobotMeasurement& measurement,
-                                    const HardwareStatus& status, RobotCommand* command);
+                                    const HardwareStatus& status, RobotCommand* command,
+                                    const BaseEstimate* base_state = nullptr);
   /// Puts the robot into the safe hold from outside (an operator's stop).
   void hold(HoldReason reason);
 

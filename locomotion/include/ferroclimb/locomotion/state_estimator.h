@@ -37,6 +37,14 @@ class StateEstimator {
   void touchdownAt(Leg leg, const Eigen::Vector3d& p_world_ankle) {
     p_world_ankle_[index(leg)] = p_world_ankle;
   }
+  /// Replaces the body pose and twist by an external source (a simulator's ground truth, a
+  /// motion-capture system); joint states stay those of the last update().
+  void setBaseState(const Eigen::Isometry3d& T_world_base, const Eigen::Vector3d& v_world_base,
+                    const Eigen::Vector3d& w_base) {
+    estimate_.T_world_base = T_world_base;
+    estimate_.v_world_base = v_world_base;
+    estimate_.w_base = w_base;
+  }
   const BaseEstimate& estimate() const { return estimate_; }
   const Eigen::Vector3d& stanceAnkle_world(Leg leg) const { return p_world_ankle_[index(leg)]; }
   /// The ankle of `leg` in the world by the current estimate and its measured joints.
