@@ -1,0 +1,130 @@
+// Closed-loop crawls in the MuJoCo simulation through runSimulation(): the IK baseline on ground,
+// wall and ceiling, the safety behaviour (a release the other feet cannot cover is refused, a
+// missing surface ends in a safe hold, never a fall), the payload, and bad options.
+
+#include "ferroclimb/closed_loop/sim_run.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/datasets/scene.h"
+
+namespace ferroclimb {
+namespace {
+
+const RobotModel& robot() {
+  static const RobotModel model =
+      RobotModel::load(std::string(FERROCLIMB_SOURCE_DIR) + "/config/magnecko.yaml");
+  return model;
+}
+
+Scene stored(const std::string& name) {
+  return loadScene(std::string(FERROCLIMB_SOURCE_DIR) + "/datasets/scenes/" + name + ".yaml");
+}
+
+SimRunOptions ikRun(double duration_s) {
+  SimRunOptions options;
+  options.controller = ControllerKind::kIk;
+  options.duration_s = duration_s;
+  options.progress = false;
+  return options;
+}
+
+void expectWithinLimits(const SimRunResult& r) {
+  EXPECT_LT(r.max_normal_pull_N, robot().magnet().normal_hold_N) << r.scene;
+  EXPECT_LE(r.max_joint_torque_Nm, robot().actuator().peak_torque_Nm + 1e-9) << r.scene;
+}
+
+TEST(SimRun, IkBaselineCrawlsOnGroundWallAndCeilingWithoutFalling) {
+  for (const char* name : {"flat_ground", "wall", "ceiling"}) {
+    const SimRunResult r = runSimulation(stored(name), robot(), ikRun(12.0));
+    EXPECT_TRUE(r.success) << name << ": " << r.failure;
+    EXPECT_FALSE(r.fell) << name;
+    EXPECT_NEAR(r.sim_time_s, 12.0, 0.01) << name;
+    EXPECT_GT(r.distance_m, 0.25) << name;  // the first 4 steps only place the feet
+    EXPECT_GE(r.steps_completed, 8) << name;
+    EXPECT_LT(r.rms_base_position_error_m, 0.03) << name;
+    expectWithinLimits(r);
+    ASSERT_FALSE(r.samples.empty());
+    EXPECT_TRUE(r.mpc_solve_ms.empty()) << "the IK baseline solves nothing";
+  }
+}
+
+TEST(SimRun, CarriesTheSevenAndAHalfKilogramPayloadOnTheCeiling) {
+  SimRunOptions options = ikRun(10.0);
+  options.payload_kg = 7.5;
+  const SimRunResult r = runSimulation(stored("ceiling"), robot(), options);
+  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_GT(r.distance_m, 0.15);
+  expectWithinLimits(r);
+}
+
+TEST(SimRun, RefusesToReleaseAFootTheOthersCannotReplaceAndHoldsInstead) {
+  // 30 kg on a ceiling: four magnets hold it, three (280 N each ÷ safety factor 2) cannot.
+  SimRunOptions options = ikRun(8.0);
+  options.payload_kg = 30.0;
+  const SimRunResult r = runSimulation(stored("ceiling"), robot(), options);
+  EXPECT_FALSE(r.fell) << r.failure;
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.failure.find("release_refused"), std::string::npos) << r.failure;
+  EXPECT_EQ(r.steps_completed, 0);
+  EXPECT_GE(r.releases_refused, 1);
+  // Every foot stayed on the steel with its magnet on.
+  for (const FootSample& f : r.samples.back().feet) {
+    EXPECT_TRUE(f.contact);
+    EXPECT_GT(f.capacity_N, 0.0);
+  }
+}
+
+TEST(SimRun, AFootThatFindsNoSurfaceEndsInASafeHoldNotAFall) {
+  // A wall whose top edge is just above the front feet: the first front-foot step reaches into
+  // the air above it.
+  Scene scene = stored("wall");
+  for (Solid& s : scene.solids) {
+    if (s.name == "wall") {
+      s.size_m.z() = 1.35;
+      s.T_world_solid.translation().z() = 1.35 / 2.0;
+    }
+  }
+  const SimRunResult r = runSimulation(scene, robot(), ikRun(10.0));
+  EXPECT_FALSE(r.fell) << r.failure;
+  EXPECT_NE(r.failure.find("missed_touchdown"), std::string::npos) << r.failure;
+}
+
+TEST(SimRun, LegOdometryDrivesTheCrawlOnTheGround) {
+  SimRunOptions options = ikRun(8.0);
+  options.leg_odometry = true;
+  const SimRunResult r = runSimulation(stored("flat_ground"), robot(), options);
+  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_GT(r.distance_m, 0.1);
+  // The estimate stays near the truth on the ground.
+  for (const SimSample& s : r.samples) {
+    EXPECT_LT((s.p_world_base_est - s.p_world_base).norm(), 0.05) << s.t_s;
+  }
+}
+
+TEST(SimRun, RejectsBadOptionsNamingThem) {
+  const Scene scene = stored("flat_ground");
+  SimRunOptions options = ikRun(0.0);
+  EXPECT_THROW(runSimulation(scene, robot(), options), InputError);
+  options = ikRun(1.0);
+  options.payload_kg = -1.0;
+  EXPECT_THROW(runSimulation(scene, robot(), options), InputError);
+  options = ikRun(1.0);
+  options.goal = "no_such_goal";
+  try {
+    runSimulation(scene, robot(), options);
+    FAIL() << "an unknown goal was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_goal"), std::string::npos);
+  }
+  Scene no_goal = scene;
+  no_goal.goals.clear();
+  EXPECT_THROW(runSimulation(no_goal, robot(), ikRun(1.0)), InputError);
+}
+
+}  // namespace
+}  // namespace ferroclimb
