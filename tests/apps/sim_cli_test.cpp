@@ -1,0 +1,65 @@
+// `ferroclimb sim`: a closed-loop crawl writes report.json with the ARCHITECTURE.md keys, the
+// trace and the plots; a failed run still reports and exits 1; bad input exits 2 naming it and
+// leaves nothing behind.
+
+#include <nlohmann/json.hpp>
+
+#include "common/program_test.h"
+
+namespace ferroclimb::test {
+namespace {
+
+class SimCli : public ProgramTest {};
+
+TEST_F(SimCli, CrawlsAndWritesTheReportTraceAndPlots) {
+  const Result r = run("sim --scene wall --controller ik --duration 6 --out " + path("out"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(read(path("out/report.json")));
+  for (const char* key : {"success", "sim_time_s", "distance_m", "mean_speed_mps", "fell", "mpc",
+                          "max_normal_pull_N", "max_joint_torque_Nm"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  for (const char* key : {"solves", "median_solve_ms", "p99_solve_ms"}) {
+    EXPECT_TRUE(j["mpc"].contains(key)) << key;
+  }
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_FALSE(j["fell"].get<bool>());
+  EXPECT_EQ(j["controller"], "ik");
+  EXPECT_NEAR(j["sim_time_s"].get<double>(), 6.0, 0.01);
+  EXPECT_GT(j["distance_m"].get<double>(), 0.05);
+  for (const char* f :
+       {"contact_forces.png", "joint_torques.png", "joint_speeds.png", "body_trajectory.png"}) {
+    EXPECT_GT(pngSize(path(std::string("out/") + f)).first, 0) << f;
+  }
+  EXPECT_FALSE(fs::exists(path("out/solve_times.png"))) << "no MPC solves with the IK baseline";
+  const std::string trace = read(path("out/trace.csv"));
+  EXPECT_EQ(trace.rfind("t_s,", 0), 0u);
+  EXPECT_GT(std::count(trace.begin(), trace.end(), '\n'), 500);
+  EXPECT_NE(r.err.find("t 6.0/6.0 s"), std::string::npos) << "progress line";
+  EXPECT_NE(r.out.find("report.json"), std::string::npos) << "says where the report is";
+}
+
+TEST_F(SimCli, AFailedRunReportsWhyAndExitsOne) {
+  // More payload than three magnets may hold on the ceiling: no foot is released, safe hold.
+  const Result r =
+      run("sim --scene ceiling --controller ik --payload-kg 30 --duration 6 --quiet --out " +
+          path("out"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("release_refused"), std::string::npos) << r.err;
+  const auto j = nlohmann::json::parse(read(path("out/report.json")));
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_FALSE(j["fell"].get<bool>());
+}
+
+TEST_F(SimCli, BadInputExitsTwoAndLeavesNothing) {
+  expectBadInput("sim --scene " + path("missing.yaml") + " --out " + path("out"), "missing.yaml");
+  write(path("broken.yaml"), "format: 1\nname: [unclosed\n");
+  expectBadInput("sim --scene " + path("broken.yaml") + " --out " + path("out"), "broken.yaml");
+  expectBadInput("sim --scene wall --controller pid --out " + path("out"), "pid");
+  expectBadInput("sim --scene wall --duration -3 --out " + path("out"), "--duration");
+  expectBadInput("sim --scene wall --goal nowhere --out " + path("out"), "nowhere");
+  expectNothingNamed("out");
+}
+
+}  // namespace
+}  // namespace ferroclimb::test
