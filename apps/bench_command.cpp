@@ -11,8 +11,8 @@ namespace ferroclimb::apps {
 void addBenchCommand(CLI::App& app) {
   auto name = std::make_shared<std::string>();
   CLI::App* cmd =
-      app.add_subcommand("bench", "benchmarks beside their baselines: perception, mapping");
-  cmd->add_option("name", *name, "perception | mapping")->required();
+      app.add_subcommand("bench", "benchmarks beside their baselines: perception, mapping, mpc");
+  cmd->add_option("name", *name, "perception | mapping | mpc")->required();
   // Everything after NAME belongs to that benchmark (e.g. --quick).
   cmd->prefix_command();
   cmd->callback([cmd, name] {
@@ -25,8 +25,10 @@ void addBenchCommand(CLI::App& app) {
       code = bench::runPerceptionBench(forwarded);
     } else if (*name == "mapping") {
       code = bench::runMappingBench(*args);
+    } else if (*name == "mpc") {
+      code = bench::runMpcBench(*args);
     } else {
-      throw InputError("bench: unknown benchmark '" + *name + "' (expected perception|mapping)");
+      throw InputError("bench: unknown benchmark '" + *name + "' (expected perception|mapping|mpc)");
     }
     if (code != 0) throw RunError("bench " + *name + " failed");
   });
