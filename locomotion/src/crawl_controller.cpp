@@ -39,7 +39,6 @@ struct MagnetTrack {
   double switched_s = -1e9;  ///< time of the last command (the start stance: long ago)
   double contact_since_s = -1e9;
   double fraction_at_off = 1.0;
-  bool remagnetise = false;  ///< switched off to be magnetised again with the foot down
 };
 
 }  // namespace
@@ -160,23 +159,6 @@ struct CrawlController::Impl {
     pending_magnet[index(leg)] = on ? MagnetCommand::kOn : MagnetCommand::kOff;
   }
 
-  /// A stance magnet whose pulses fired before its foot touched holds only part of its force:
-  /// switch it off (when the other feet hold) and on again with the foot down.
-  void remagnetise(double t, Leg lifting_next) {
-    for (Leg leg : kAllLegs) {
-      MagnetTrack& m = magnets[index(leg)];
-      if (!stance[index(leg)] || leg == lifting_next) continue;
-      if (m.on && magnetCycleDone(leg, t) && magnetFraction(leg, t) < 1.0 &&
-          supportHolds(leg, t, false)) {
-        commandMagnet(leg, false, t);
-        m.remagnetise = true;
-      } else if (!m.on && m.remagnetise && magnetCycleDone(leg, t)) {
-        m.remagnetise = false;
-        commandMagnet(leg, true, t);
-      }
-    }
-  }
-
   /// Can the stance feet other than `without` hold the robot at time t? `lifting_contact`: the
   /// released foot still touches (it may push, not pull).
   bool supportHolds(Leg without, double t, bool released_still_touches) const {
@@ -192,7 +174,10 @@ struct CrawlController::Impl {
       c.n_world = ps.feet[i].n_world.normalized();
       c.p_world = stance_ankle[i] - footLength() * c.n_world;
       c.friction_coefficient = robot.magnet().friction_coefficient();
-      c.adhesion_N = leg == without ? 0.0 : allowedAdhesion(leg, t, ps.feet[i].quality);
+      // The cone takes what the magnet holds; the pull limit keeps the safety factor.
+      const double allowed = leg == without ? 0.0 : allowedAdhesion(leg, t, ps.feet[i].quality);
+      c.adhesion_N = allowed * config.adhesion_safety_factor;
+      c.pull_limit_N = allowed;
     }
     (void)plan;
     const Eigen::Vector3d com = telemetry.estimate.T_world_base * com_base;
@@ -251,7 +236,6 @@ struct CrawlController::Impl {
       const Leg leg = step.leg;
       if (p.type == PhaseType::kShift) {
         if (t < p.start_s) return;
-        remagnetise(t, leg);
         // Release the magnet of the foot that lifts next, ahead of lift-off, only when the other
         // feet hold the robot (the released foot still touches and may push).
         if (off_sent_step < p.step && t >= schedule.magnetOffTime_s(p.step)) {
@@ -265,11 +249,7 @@ struct CrawlController::Impl {
         }
         if (t + 1e-9 < p.end_s) return;
         const bool released = off_sent_step == p.step && magnetFullyOff(leg, t);
-        bool others_settled = true;  // no re-magnetisation under way
-        for (Leg other : kAllLegs) {
-          if (other != leg && magnets[index(other)].remagnetise) others_settled = false;
-        }
-        if (released && others_settled && supportHolds(leg, t, false)) {
+        if (released && supportHolds(leg, t, false)) {
           stance[index(leg)] = false;
           liftoff_wait_since_s = -1.0;
           refused_this_step = false;

@@ -77,16 +77,31 @@ SupportResult checkSupport(const std::array<SupportContact, kNumLegs>& contacts,
     }
     return y;
   };
+  // The pull limits: half-spaces f·n ≥ −pull_limit (tightened like the cones).
+  auto projectPull = [&](const Eigen::Matrix<double, 3 * kNumLegs, 1>& x) {
+    Eigen::Matrix<double, 3 * kNumLegs, 1> y = x;
+    for (int j = 0; j < m; ++j) {
+      const SupportContact& c = contacts[active[j]];
+      const Eigen::Vector3d n = c.n_world.normalized();
+      const double limit = -c.pull_limit_N * (1.0 - shrink);
+      const double fn = n.dot(x.segment<3>(3 * j));
+      if (fn < limit) y.segment<3>(3 * j) += (limit - fn) * n;
+    }
+    return y;
+  };
+  Eigen::Matrix<double, 3 * kNumLegs, 1> r_inc = f;
   f = projectAffine(f);
   for (int it = 0; it < iterations; ++it) {
     const Eigen::Matrix<double, 3 * kNumLegs, 1> y = projectCones(f + p_inc);
     p_inc = f + p_inc - y;
-    const Eigen::Matrix<double, 3 * kNumLegs, 1> z = projectAffine(y + q_inc);
-    q_inc = y + q_inc - z;
+    const Eigen::Matrix<double, 3 * kNumLegs, 1> w = projectPull(y + r_inc);
+    r_inc = y + r_inc - w;
+    const Eigen::Matrix<double, 3 * kNumLegs, 1> z = projectAffine(w + q_inc);
+    q_inc = w + q_inc - z;
     f = z;
   }
   // f satisfies equilibrium; accept when it is also (almost) inside every cone.
-  const Eigen::Matrix<double, 3 * kNumLegs, 1> in_cones = projectCones(f);
+  const Eigen::Matrix<double, 3 * kNumLegs, 1> in_cones = projectPull(projectCones(f));
   const double weight = std::max(1.0, mass_kg * gravity_world.norm());
   const double cone_gap = (in_cones - f).head(3 * m).norm();
   result.equilibrium_residual = (Am * in_cones.head(3 * m) - b).norm();

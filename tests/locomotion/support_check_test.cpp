@@ -16,6 +16,7 @@ std::array<SupportContact, kNumLegs> square(const Eigen::Vector3d& n, double adh
     c[i].p_world = Eigen::Vector3d(xs[i], ys[i], z);
     c[i].n_world = n;
     c[i].adhesion_N = adhesion_N;
+    c[i].pull_limit_N = adhesion_N / 2.0;  // safety factor 2
   }
   return c;
 }
@@ -42,7 +43,10 @@ TEST(SupportCheck, ThreeFeetOnTheGroundHoldOnlyWithTheComInsideTheirTriangle) {
       checkSupport(contacts, kMass, Eigen::Vector3d(-0.08, -0.08, 0.15), kGravity).feasible);
   EXPECT_FALSE(checkSupport(contacts, kMass, Eigen::Vector3d(0.08, 0.08, 0.15), kGravity).feasible);
   // The same place holds when the three remaining magnets pull.
-  for (int i = 1; i < kNumLegs; ++i) contacts[i].adhesion_N = 140.0;
+  for (int i = 1; i < kNumLegs; ++i) {
+    contacts[i].adhesion_N = 280.0;
+    contacts[i].pull_limit_N = 140.0;
+  }
   EXPECT_TRUE(checkSupport(contacts, kMass, Eigen::Vector3d(0.08, 0.08, 0.15), kGravity).feasible);
 }
 
@@ -50,13 +54,16 @@ TEST(SupportCheck, OnACeilingOnlyMagnetsHold) {
   const Eigen::Vector3d down = -Eigen::Vector3d::UnitZ();
   EXPECT_FALSE(
       checkSupport(square(down, 0.0, 2.0), kMass, Eigen::Vector3d(0, 0, 1.85), kGravity).feasible);
-  auto contacts = square(down, 140.0, 2.0);
+  auto contacts = square(down, 280.0, 2.0);
   contacts[3].active = false;
   const SupportResult r = checkSupport(contacts, kMass, Eigen::Vector3d(0, 0, 1.85), kGravity);
   EXPECT_TRUE(r.feasible);
   expectBalanced(r, Eigen::Vector3d(0, 0, 1.85));
   // Too heavy for the allowed pull: 3 × 20 N cannot hold 111 N.
-  for (auto& c : contacts) c.adhesion_N = 20.0;
+  for (auto& c : contacts) {
+    c.adhesion_N = 40.0;
+    c.pull_limit_N = 20.0;
+  }
   EXPECT_FALSE(checkSupport(contacts, kMass, Eigen::Vector3d(0, 0, 1.85), kGravity).feasible);
 }
 
@@ -65,9 +72,24 @@ TEST(SupportCheck, OnAWallFrictionNeedsMagnetPreload) {
   auto contacts = square(-Eigen::Vector3d::UnitX(), 0.0, 0.0);
   for (auto& c : contacts) c.p_world = Eigen::Vector3d(0.0, c.p_world.x(), 1.0 + c.p_world.y());
   EXPECT_FALSE(checkSupport(contacts, kMass, Eigen::Vector3d(-0.15, 0, 1.0), kGravity).feasible);
-  for (auto& c : contacts) c.adhesion_N = 140.0;
+  for (auto& c : contacts) {
+    c.adhesion_N = 280.0;
+    c.pull_limit_N = 140.0;
+  }
   contacts[1].active = false;
   EXPECT_TRUE(checkSupport(contacts, kMass, Eigen::Vector3d(-0.15, 0, 1.0), kGravity).feasible);
+}
+
+TEST(SupportCheck, ThePullLimitBindsApartFromTheCone) {
+  // Ceiling, three feet, full magnets for friction but a pull limit per foot: 111 N of weight
+  // needs about 37 N each (the check keeps 10 % back).
+  auto contacts = square(-Eigen::Vector3d::UnitZ(), 280.0, 2.0);
+  contacts[3].active = false;
+  const Eigen::Vector3d com(0.05, 0.05, 1.85);  // inside the triangle of the three feet
+  for (auto& c : contacts) c.pull_limit_N = 30.0;
+  EXPECT_FALSE(checkSupport(contacts, kMass, com, kGravity).feasible);
+  for (auto& c : contacts) c.pull_limit_N = 60.0;
+  EXPECT_TRUE(checkSupport(contacts, kMass, com, kGravity).feasible);
 }
 
 TEST(SupportCheck, NoFeetOrNaNNeverHolds) {

@@ -1,9 +1,9 @@
 #pragma once
 // SupportCheck: can these feet hold the robot? Static equilibrium of the robot's weight (and
 // payload) by contact forces at the given feet, each inside its friction cone with magnetic
-// adhesion, μ (f_n + F_mag) ≥ |f_t|, and with a normal pull −f_n ≤ F_mag (F_mag already divided by
-// the safety factor). It gates every magnet-off command: a foot is released only when the feet
-// that stay can hold the robot on their own.
+// adhesion, μ (f_n + F_mag) ≥ |f_t| (F_mag: what the magnet holds there, capacity × quality), and
+// with a normal pull −f_n ≤ F_mag ÷ safety factor. It gates every magnet-off command: a foot is
+// released only when the feet that stay can hold the robot on their own.
 //
 // The feasibility problem is convex (an affine set meets a product of second-order cones); it is
 // solved by Dykstra's alternating projections, which converge to a point of the intersection when
@@ -21,7 +21,10 @@ struct SupportContact {
   Eigen::Vector3d p_world = Eigen::Vector3d::Zero();   ///< contact point
   Eigen::Vector3d n_world = Eigen::Vector3d::UnitZ();  ///< out of the surface
   double friction_coefficient = 0.57;
-  double adhesion_N = 0.0;  ///< allowed normal pull (0: no magnet, contact may only push)
+  /// The magnet's holding force there (capacity × quality), in the friction cone; 0: no magnet.
+  double adhesion_N = 0.0;
+  /// Allowed normal pull (adhesion ÷ safety factor); 0: the contact may only push.
+  double pull_limit_N = 0.0;
 };
 
 struct SupportResult {
