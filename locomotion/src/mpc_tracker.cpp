@@ -1,6 +1,29 @@
 #include "mpc_tracker.h"
 
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
 namespace ferroclimb {
+
+bool ankleIkFrom(const LegKinematics& leg, const Eigen::Vector3d& p_base_ankle,
+                 Eigen::Vector3d* q) {
+  constexpr double kTolerance_m = 1e-4;
+  for (int it = 0; it < 10; ++it) {
+    const Eigen::Vector3d e = p_base_ankle - leg.ankle_base(*q);
+    if (e.norm() < 1e-9) break;
+    const Eigen::PartialPivLU<Eigen::Matrix3d> lu(leg.jacobian(*q));
+    if (!(std::abs(lu.determinant()) > 1e-9)) return false;
+    Eigen::Vector3d step = lu.solve(e);
+    // Large steps leave the region where the linearisation holds (and may cross a singularity).
+    const double max_step_rad = 0.3;
+    if (step.norm() > max_step_rad) step *= max_step_rad / step.norm();
+    *q += step;
+  }
+  return (p_base_ankle - leg.ankle_base(*q)).norm() < kTolerance_m && leg.withinLimits(*q) &&
+         q->allFinite();
+}
 
 MpcTracker::MpcTracker(const RobotModel& robot, const MpcConfig& mpc_config,
                        double adhesion_safety_factor, double mpc_period_s, double tick_period_s,
@@ -13,6 +36,7 @@ MpcTracker::MpcTracker(const RobotModel& robot, const MpcConfig& mpc_config,
       max_failures_(max_consecutive_failures),
       gravity_world_(gravity_world) {
   knots_.resize(mpc_.knotTimes_s().size());
+  if (mpc_.knotTimes_s().size() > 1) knot_dt_s_ = mpc_.knotTimes_s()[1];
 }
 
 void MpcTracker::reset() {
@@ -28,6 +52,26 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
   const MagnetParams& mp = robot_.magnet();
   const double foot_length = robot_.legGeometry().foot_length_m;
   const double full_force_s = mp.pulses_for_full_force * mp.switch_on_s;
+  // Per leg: the time its magnet is planned to have let go for its next lift-off (the schedule's
+  // switch-off command plus the switch-off time), and whether it is still in the stance it stands
+  // in now. Once a leg has swung within the horizon, its later stance is the plan's new foothold,
+  // magnetised from its touchdown; only the stance it stands in now is held where the controller
+  // holds the ankle, with the adhesion of the commands already sent.
+  std::array<double, kNumLegs> release_s;
+  std::array<bool, kNumLegs> same_stance;
+  std::array<Eigen::Vector3d, kNumLegs> q_prev = in.estimate->q_legs;
+  release_s.fill(std::numeric_limits<double>::infinity());
+  const std::vector<GaitPhase>& phases = schedule.phases();
+  for (Leg leg : kAllLegs) {
+    const int i = index(leg);
+    same_stance[i] = in.stance[i];
+    for (size_t p = static_cast<size_t>(std::max(in.phase, 0)); p < phases.size(); ++p) {
+      if (phases[p].type != PhaseType::kShift) continue;
+      if (schedule.plan().steps[phases[p].step].leg != leg) continue;
+      release_s[i] = schedule.magnetOffTime_s(phases[p].step) + mp.switch_off_s;
+      break;
+    }
+  }
   for (size_t k = 0; k < times.size(); ++k) {
     const double tk = in.t_s + times[k];
     const BodyReference body = schedule.body(tk);
@@ -42,8 +86,10 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
       const int i = index(leg);
       // Now: the controller's own contact state; later: the schedule's.
       const bool stance_k = k == 0 ? in.stance[i] : schedule.inStance(leg, tk);
+      if (!stance_k) same_stance[i] = false;
       FootReference ref = schedule.foot(leg, tk);
-      if (stance_k && in.stance[i] && ref.stance) {
+      const bool held_now = stance_k && same_stance[i];
+      if (held_now) {
         ref.ankle_world.p = in.stance_ankle_world[i];
         ref.ankle_world.v.setZero();
       }
@@ -55,29 +101,21 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
       lr.friction_coefficient = mp.friction_coefficient();
       // Adhesion the magnet will have then, by the commands sent and planned.
       double adhesion = 0.0;
-      if (stance_k) {
-        if (in.stance[i]) {
-          adhesion = in.allowed_adhesion_N(leg, tk, ref.quality);
-          // A release planned within the horizon.
-          const GaitPhase& p = schedule.phases()[in.phase];
-          if (p.type == PhaseType::kShift && schedule.plan().steps[p.step].leg == leg &&
-              tk >= schedule.magnetOffTime_s(p.step) + mp.switch_off_s) {
-            adhesion = 0.0;
-          }
-        } else {
-          // Lands later in the horizon: full force two pulses after its touchdown.
-          adhesion = ref.since_touchdown_s >= full_force_s
-                         ? mp.normal_hold_N * ref.quality / safety_factor_
-                         : 0.0;
-        }
+      if (held_now) {
+        adhesion = tk >= release_s[i] ? 0.0 : in.allowed_adhesion_N(leg, tk, ref.quality);
+      } else if (stance_k) {
+        // Lands later in the horizon: full force two pulses after its touchdown.
+        adhesion = ref.since_touchdown_s >= full_force_s
+                       ? mp.normal_hold_N * ref.quality / safety_factor_
+                       : 0.0;
       }
       lr.adhesion_N = adhesion;
       lr.recent_touchdown = stance_k && ref.since_touchdown_s < full_force_s;
-      const IkResult ik = robot_.leg(leg).inverse(T_base_world * ref.ankle_world.p);
-      for (int j = 0; j < kJointsPerLeg; ++j) {
-        knot.q_joints[jointIndex(leg, j)] =
-            ik.status == IkStatus::kOk ? ik.q[j] : in.estimate->q_legs[i][j];
-      }
+      // Joint reference: IK of the reference ankle under the reference body, continued from the
+      // previous knot (an unreachable point keeps the previous knot's joints).
+      Eigen::Vector3d q = q_prev[i];
+      if (ankleIkFrom(robot_.leg(leg), T_base_world * ref.ankle_world.p, &q)) q_prev[i] = q;
+      for (int j = 0; j < kJointsPerLeg; ++j) knot.q_joints[jointIndex(leg, j)] = q_prev[i][j];
     }
   }
 }
@@ -109,23 +147,94 @@ const MpcTrackerOutput& MpcTracker::update(const MpcTrackerInput& in) {
     for (Leg leg : kAllLegs) {
       const int i = index(leg);
       for (int j = 0; j < kJointsPerLeg; ++j) {
-        q_at_solve_[i][j] = x0.q_joints[jointIndex(leg, j)];
+        q_at_solve_[i][j] = sol.predicted[0].q_joints[jointIndex(leg, j)];
         dq_solution_[i][j] = sol.dq_joints[jointIndex(leg, j)];
         out_.tau_ff[i][j] = in.stance[i] ? sol.tau_joints[jointIndex(leg, j)] : 0.0;
       }
       out_.f_world[i] = sol.f_world_foot[i];
     }
+    body_now_ = sol.predicted[0];
+    body_next_ = sol.predicted.size() > 1 ? sol.predicted[1] : sol.predicted[0];
     solution_time_s_ = t;
     out_.have_solution = true;
   }
-  // Between solves the set-point follows the solution's joint velocity.
-  const double dt = t - solution_time_s_ + tick_period_s_;
+  if (!out_.have_solution) return out_;
+  const double since_solve = t - solution_time_s_ + tick_period_s_;
   for (Leg leg : kAllLegs) {
-    const int i = index(leg);
-    out_.q[i] = q_at_solve_[i] + dq_solution_[i] * dt;
-    out_.dq[i] = dq_solution_[i];
+    if (in.stance[index(leg)]) {
+      stanceSetpoint(in, leg, since_solve);
+    } else {
+      swingSetpoint(in, leg);
+    }
   }
   return out_;
+}
+
+void MpcTracker::stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since_solve_s) {
+  // The body pose the solution predicts at the set-point's time (its first interval: constant
+  // acceleration, rotation at the knot-0 rate), and the ankle held on its foothold under it: the
+  // joint PIDs then move the body along the plan and press a foot that landed on its pad's edge
+  // flat, while the feed-forward torques carry the planned forces.
+  const int i = index(leg);
+  const double s = since_solve_s;
+  const Eigen::Vector3d a = (body_next_.v_world_base - body_now_.v_world_base) / knot_dt_s_;
+  const Eigen::Vector3d p = body_now_.p_world_base + s * body_now_.v_world_base + 0.5 * s * s * a;
+  const Eigen::Vector3d v = body_now_.v_world_base + s * a;
+  const Eigen::Vector3d w_base = body_now_.w_base;
+  const Eigen::Vector3d rotation = s * w_base;
+  Eigen::Quaterniond q_world_base = body_now_.q_world_base.normalized();
+  if (rotation.norm() > 1e-12) {
+    q_world_base = q_world_base *
+                   Eigen::Quaterniond(Eigen::AngleAxisd(rotation.norm(), rotation.normalized()));
+  }
+  const Eigen::Matrix3d R = q_world_base.toRotationMatrix();
+  const Eigen::Vector3d r_world = in.stance_ankle_world[i] - p;
+  const Eigen::Vector3d p_base_ankle = R.transpose() * r_world;
+  Eigen::Vector3d q = q_at_solve_[i] + dq_solution_[i] * s;
+  if (!ankleIkFrom(robot_.leg(leg), p_base_ankle, &q)) {
+    // Out of reach or limits: the solution's own joint motion.
+    out_.q[i] = q_at_solve_[i] + dq_solution_[i] * s;
+    out_.dq[i] = dq_solution_[i];
+    return;
+  }
+  // The ankle still in the world: 0 = v + R (ω × r_base + J q̇).
+  const Eigen::Vector3d v_base_ankle = -(R.transpose() * v) - w_base.cross(p_base_ankle);
+  const Eigen::PartialPivLU<Eigen::Matrix3d> lu(robot_.leg(leg).jacobian(q));
+  out_.q[i] = q;
+  out_.dq[i] =
+      std::abs(lu.determinant()) > 1e-9 ? Eigen::Vector3d(lu.solve(v_base_ankle)) : dq_solution_[i];
+}
+
+void MpcTracker::swingSetpoint(const MpcTrackerInput& in, Leg leg) {
+  // A swing foot follows its trajectory in the world from where the body is: the MPC plans the
+  // same path (the swing rows of its cost), but set-points re-anchored on the measured joints at
+  // every solve would never press a landing foot onto the surface, and the touchdown signals
+  // (push and gap) need it to. The controller keeps a late swing phase ending one tick ahead while
+  // the foot searches for the surface: the reference is taken within the phase, where it keeps
+  // descending.
+  const int i = index(leg);
+  double t_next = in.t_s + tick_period_s_;
+  const GaitPhase& phase = in.schedule->phases()[in.phase];
+  if (phase.type == PhaseType::kSwing) {
+    t_next = std::clamp(t_next, phase.start_s, phase.end_s - 1e-6);
+  }
+  const FootReference ref = in.schedule->foot(leg, t_next);
+  const Eigen::Isometry3d& T_world_base = in.estimate->T_world_base;
+  const Eigen::Matrix3d R_base_world = T_world_base.linear().transpose();
+  Eigen::Vector3d q = in.estimate->q_legs[i];
+  if (!ankleIkFrom(robot_.leg(leg), T_world_base.inverse() * ref.ankle_world.p, &q)) {
+    out_.q[i] = q_at_solve_[i] + dq_solution_[i] * (in.t_s - solution_time_s_ + tick_period_s_);
+    out_.dq[i] = dq_solution_[i];
+    return;
+  }
+  const Eigen::Vector3d r_world = ref.ankle_world.p - T_world_base.translation();
+  const Eigen::Vector3d w_world = T_world_base.linear() * in.estimate->w_base;
+  const Eigen::Vector3d v_base =
+      R_base_world * (ref.ankle_world.v - in.estimate->v_world_base - w_world.cross(r_world));
+  const Eigen::PartialPivLU<Eigen::Matrix3d> lu(robot_.leg(leg).jacobian(q));
+  out_.q[i] = q;
+  out_.dq[i] = std::abs(lu.determinant()) > 1e-9 ? Eigen::Vector3d(lu.solve(v_base))
+                                                 : Eigen::Vector3d::Zero();
 }
 
 }  // namespace ferroclimb

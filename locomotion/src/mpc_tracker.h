@@ -1,9 +1,11 @@
 #pragma once
 // MpcTracker (private to locomotion): the crawl controller's MPC path. Each MPC period it turns the
 // gait schedule into the MPC's reference knots (body, feet, contact states, the adhesion each
-// magnet will have, touchdown windows, joint references from IK), solves from the estimated state,
-// and turns the solution into joint set-points: positions following the solution's joint
-// velocities between solves, feed-forward torques Jᵀλ for the stance legs.
+// magnet will have, touchdown windows, joint references), solves from the estimated state, and
+// turns the solution into joint set-points every tick: stance legs hold their ankles on their
+// footholds under the body pose the solution predicts for the tick, with feed-forward torques
+// Jᵀ(−Rᵀf) for the planned contact forces; swing legs follow their foot trajectories from where
+// the body is.
 
 #include <Eigen/Geometry>
 #include <array>
@@ -44,6 +46,10 @@ struct MpcTrackerOutput {
   std::array<Eigen::Vector3d, kNumLegs> f_world{};  ///< planned contact forces on the feet
 };
 
+/// Ankle IK by Newton steps from `q` (updated in place): allocation-free and on the branch of the
+/// start. False if it does not converge to 0.1 mm or ends outside the joint limits.
+bool ankleIkFrom(const LegKinematics& leg, const Eigen::Vector3d& p_base_ankle, Eigen::Vector3d* q);
+
 class MpcTracker {
  public:
   MpcTracker(const RobotModel& robot, const MpcConfig& mpc_config, double adhesion_safety_factor,
@@ -54,6 +60,8 @@ class MpcTracker {
 
  private:
   void fillKnots(const MpcTrackerInput& in);
+  void stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since_solve_s);
+  void swingSetpoint(const MpcTrackerInput& in, Leg leg);
 
   const RobotModel& robot_;
   Mpc mpc_;
@@ -68,6 +76,9 @@ class MpcTracker {
   double solution_time_s_ = 0.0;
   int consecutive_failures_ = 0;
   std::array<Eigen::Vector3d, kNumLegs> q_at_solve_{}, dq_solution_{};
+  /// The solution's body state at its first two knots (the set-points interpolate between them).
+  MpcState body_now_, body_next_;
+  double knot_dt_s_ = 0.02;
 };
 
 }  // namespace ferroclimb
