@@ -56,9 +56,19 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
   // speed over a cycle is at most that speed.
   CrawlConfig crawl;
   GaitConfig gait = GaitConfig::forMagnet(robot.magnet());
+  if (options.controller == ControllerKind::kIk) {
+    // The IK baseline has no force control: its stance legs fight each other at touchdowns and
+    // faster steps, so it walks the gait the published baseline was compared with (shorter
+    // strides, slower swings) instead of the MPC's.
+    crawl.stride_m = 0.24;
+    gait.swing_duration_s = 0.5;
+    gait.swing_duration_ground_s = 0.4;
+    gait.max_body_speed_m_s = 0.25;
+  }
   if (options.speed_m_s > 0.0) {
     const double step_s = crawl.stride_m / (4.0 * options.speed_m_s);
-    gait.four_feet_ground_s = std::max(gait.four_feet_ground_s, step_s - gait.swing_duration_s);
+    gait.four_feet_ground_s =
+        std::max(gait.four_feet_ground_s, step_s - gait.swing_duration_ground_s);
     gait.four_feet_climbing_s = std::max(gait.four_feet_climbing_s, step_s - gait.swing_duration_s);
   }
   Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();

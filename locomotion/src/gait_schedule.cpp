@@ -37,9 +37,9 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
       up_world_(-gravity_world.normalized()) {
   const std::string inconsistent = plan_.consistencyError();
   if (!inconsistent.empty()) throw InputError("foothold plan: " + inconsistent);
-  if (config_.swing_duration_s <= 0.0 || config_.four_feet_ground_s < 0.0 ||
-      config_.four_feet_climbing_s < 0.0 || config_.max_body_speed_m_s <= 0.0 ||
-      config_.max_body_rate_rad_s <= 0.0) {
+  if (config_.swing_duration_s <= 0.0 || config_.swing_duration_ground_s <= 0.0 ||
+      config_.four_feet_ground_s < 0.0 || config_.four_feet_climbing_s < 0.0 ||
+      config_.max_body_speed_m_s <= 0.0 || config_.max_body_rate_rad_s <= 0.0) {
     throw InputError("gait: durations must be >= 0 and speeds > 0");
   }
   double t = start_time_s;
@@ -51,17 +51,17 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
   };
   for (size_t k = 0; k < plan_.steps.size(); ++k) {
     const PlanStep& step = plan_.steps[k];
-    const double four_feet = groundStance(static_cast<int>(k)) ? config_.four_feet_ground_s
-                                                               : config_.four_feet_climbing_s;
+    const bool ground = groundStance(static_cast<int>(k));
+    const double four_feet = ground ? config_.four_feet_ground_s : config_.four_feet_climbing_s;
+    const double swing_s = config_.swingDuration(ground);
     const double shift = shiftDuration(plan_.stances[k].T_world_base, step.T_world_base, four_feet);
     phases_.push_back({PhaseType::kShift, static_cast<int>(k), t, t + shift, shift});
     t += shift;
-    phases_.push_back({PhaseType::kSwing, static_cast<int>(k), t, t + config_.swing_duration_s,
-                       config_.swing_duration_s});
-    t += config_.swing_duration_s;
+    phases_.push_back({PhaseType::kSwing, static_cast<int>(k), t, t + swing_s, swing_s});
+    t += swing_s;
     swings_.emplace_back(ankleOf(step.from, foot_length_m_), step.from.n_world,
                          ankleOf(step.to, foot_length_m_), step.to.n_world, plan_.swing_clearance_m,
-                         config_.swing_duration_s);
+                         swing_s);
   }
   const Eigen::Isometry3d& last =
       plan_.steps.empty() ? plan_.stances.front().T_world_base : plan_.steps.back().T_world_base;

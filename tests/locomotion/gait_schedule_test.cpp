@@ -27,7 +27,9 @@ TEST(GaitSchedule, FourFeetTimeFollowsTheOrientation) {
     const double expected = std::string(name) == "flat_ground" ? 0.2 : 0.6;
     for (const GaitPhase& p : schedule.phases()) {
       if (p.type == PhaseType::kShift) EXPECT_NEAR(p.end_s - p.start_s, expected, 1e-9) << name;
-      if (p.type == PhaseType::kSwing) EXPECT_NEAR(p.end_s - p.start_s, 0.5, 1e-9) << name;
+      if (p.type == PhaseType::kSwing) {
+        EXPECT_NEAR(p.end_s - p.start_s, config.swingDuration(expected == 0.2), 1e-9) << name;
+      }
     }
   }
 }
@@ -71,7 +73,7 @@ TEST(GaitSchedule, MagnetCommandsLeadLiftOffAndTouchdown) {
     const int step = static_cast<int>(k);
     EXPECT_NEAR(schedule.liftOff_s(step) - schedule.magnetOffTime_s(step), 0.35, 1e-12);
     EXPECT_NEAR(schedule.touchdown_s(step) - schedule.magnetOnTime_s(step), 0.09, 1e-12);
-    EXPECT_NEAR(schedule.touchdown_s(step) - schedule.liftOff_s(step), config.swing_duration_s,
+    EXPECT_NEAR(schedule.touchdown_s(step) - schedule.liftOff_s(step), config.swingDuration(false),
                 1e-12);
   }
 }

@@ -18,14 +18,21 @@
 namespace ferroclimb {
 
 struct GaitConfig {
-  double swing_duration_s = 0.5;
+  /// Swing duration, by the orientation of the surface the foot leaves (on the ground the magnets
+  /// do not carry the robot, so the legs may move faster).
+  double swing_duration_s = 0.4;
+  double swing_duration_ground_s = 0.35;
+  /// Swing duration of plan step `step` given whether its stance is ground.
+  double swingDuration(bool ground) const {
+    return ground ? swing_duration_ground_s : swing_duration_s;
+  }
   /// All-four-feet time before a step, by the orientation of the stance surface.
   double four_feet_ground_s = 0.2;
   double four_feet_climbing_s = 0.6;
   /// A stance counts as ground when its mean foot normal is within this angle of "up" (−gravity).
   double ground_max_tilt_deg = 30.0;
   /// Shifts last at least distance / max_body_speed and angle / max_body_rate (mean values).
-  double max_body_speed_m_s = 0.25;
+  double max_body_speed_m_s = 0.4;
   double max_body_rate_rad_s = 0.6;
   /// The magnet of a landing foot is commanded on this long before the planned touchdown.
   double magnet_on_lead_s = 0.09;
