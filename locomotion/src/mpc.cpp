@@ -78,6 +78,7 @@ const MpcConfig& validated(const MpcConfig& c) {
   requireNonNegative(c.min_touchdown_force_N, "min_touchdown_force_N");
   requirePositive(c.max_accepted_foot_error_m, "max_accepted_foot_error_m");
   requirePositive(c.max_accepted_defect, "max_accepted_defect");
+  requireNonNegative(c.defect_check_horizon_s, "defect_check_horizon_s");
   requireNonNegative(c.levenberg_damping, "levenberg_damping");
   if (c.max_iterations < 1) throw InputError("MpcConfig.max_iterations must be >= 1");
   if (c.dt_s > c.horizon_s) throw InputError("MpcConfig.dt_s is longer than horizon_s");
@@ -562,10 +563,12 @@ class Mpc::Impl {
   }
 
   // Physical constraint violations of (x, u), worst over the horizon.
+  // `near_defect`: the largest defect of the intervals within defect_check_horizon_s.
   MpcViolation violations(const std::vector<StateVector>& x, const std::vector<InputVector>& u,
-                          double* knot0_foot_error) const {
+                          double* knot0_foot_error, double* near_defect) const {
     MpcViolation v;
     *knot0_foot_error = 0.0;
+    *near_defect = 0.0;
     double r[kKnotRows];
     for (int k = 0; k <= n_; ++k) {
       const KnotData& kd = knots_[k];
@@ -576,6 +579,9 @@ class Mpc::Impl {
         for (int i = 0; i < kDynamicsRows; ++i) {
           const double s = scales[i < 12 ? i / 3 : 4];
           if (s > 0) v.dynamics_defect = std::max(v.dynamics_defect, std::abs(r[i]) / s);
+          if (s > 0 && (k == 0 || times_[k] < config_.defect_check_horizon_s)) {
+            *near_defect = std::max(*near_defect, std::abs(r[i]) / s);
+          }
         }
       }
       for (int i = 0; i < kNumLegs; ++i) {
@@ -632,11 +638,10 @@ class Mpc::Impl {
   // Sets reference_mismatch_ when the measured state's stance feet are off their footholds (the
   // iterate then answers a reference the robot is not in, and is dropped).
   bool acceptable() {
-    double foot0 = 0.0;
-    solution_.violation = violations(x_, u_, &foot0);
+    double foot0 = 0.0, near_defect = 0.0;
+    solution_.violation = violations(x_, u_, &foot0, &near_defect);
     reference_mismatch_ = foot0 > config_.max_accepted_foot_error_m;
-    return !reference_mismatch_ &&
-           solution_.violation.dynamics_defect <= config_.max_accepted_defect;
+    return !reference_mismatch_ && near_defect <= config_.max_accepted_defect;
   }
 
   void writeOutputs(const std::vector<StateVector>& x, const std::vector<InputVector>& u) {

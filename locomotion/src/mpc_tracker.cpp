@@ -60,6 +60,11 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
   std::array<double, kNumLegs> release_s;
   std::array<bool, kNumLegs> same_stance;
   std::array<Eigen::Vector3d, kNumLegs> q_prev = in.estimate->q_legs;
+  std::array<Eigen::Vector3d, kNumLegs> held_ankle;
+  for (Leg leg : kAllLegs) {
+    held_ankle[index(leg)] =
+        in.estimate->T_world_base * robot_.leg(leg).ankle_base(in.estimate->q_legs[index(leg)]);
+  }
   release_s.fill(std::numeric_limits<double>::infinity());
   const std::vector<GaitPhase>& phases = schedule.phases();
   for (Leg leg : kAllLegs) {
@@ -90,7 +95,7 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
       FootReference ref = schedule.foot(leg, tk);
       const bool held_now = stance_k && same_stance[i];
       if (held_now) {
-        ref.ankle_world.p = in.stance_ankle_world[i];
+        ref.ankle_world.p = held_ankle[i];
         ref.ankle_world.v.setZero();
       }
       MpcLegReference& lr = knot.legs[i];
@@ -116,6 +121,15 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
       Eigen::Vector3d q = q_prev[i];
       if (ankleIkFrom(robot_.leg(leg), T_base_world * ref.ankle_world.p, &q)) q_prev[i] = q;
       for (int j = 0; j < kJointsPerLeg; ++j) knot.q_joints[jointIndex(leg, j)] = q_prev[i][j];
+    }
+    // A magnetising foot is asked to push only while the other three feet stand too: with one of
+    // them in the air, statics alone fix the three normal forces (on the ground, with the centre
+    // of mass a few centimetres inside the support triangle, the landed foot may carry less than
+    // the touchdown push), and the push would have to come from large tangential forces.
+    bool all_stance = true;
+    for (const MpcLegReference& lr : knot.legs) all_stance = all_stance && lr.stance;
+    if (!all_stance) {
+      for (MpcLegReference& lr : knot.legs) lr.recent_touchdown = false;
     }
   }
 }

@@ -84,6 +84,11 @@ struct MpcConfig {
   /// failed solve (e.g. a reference the robot cannot follow).
   double max_accepted_foot_error_m = 0.05;
   double max_accepted_defect = 0.5;
+  /// Only the dynamics defects of intervals starting within this time of now are checked against
+  /// max_accepted_defect (the first interval always is): the outputs come from the first knots, and
+  /// a far part of the horizon that one real-time iteration has not yet made consistent (a
+  /// demanding lift-off a second ahead) is improved by the ticks to come.
+  double defect_check_horizon_s = 0.2;
   MpcWeights weights;
   MpcBarriers barriers;
   MpcBackend backend = MpcBackend::kStructuredAnalytic;

@@ -1,0 +1,160 @@
+// MpcTracker, the crawl controller's MPC path, in closed loop through the MPC's own model
+// (Mpc::simulate): the gait schedule's crawls on the stored ground, wall and ceiling scenes, with
+// the schedule's contact states standing in for the controller's. The reference the tracker builds
+// must be one the MPC can follow, solve after solve, through every lift-off and touchdown.
+
+#include "../locomotion/src/mpc_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "crawl_test_support.h"
+#include "ferroclimb/locomotion/gait_schedule.h"
+
+namespace ferroclimb {
+namespace {
+
+using ferroclimb::testing::crawlOnScene;
+using ferroclimb::testing::referenceRobot;
+using ferroclimb::testing::storedScene;
+
+struct LoopResult {
+  int solves = 0;
+  int failures = 0;
+  bool fatal = false;
+  double max_base_error_m = 0.0;
+  double max_stance_ankle_drift_m = 0.0;
+  double max_pull_over_adhesion_N = 0.0;
+  double distance_m = 0.0;
+};
+
+// Runs the tracker against the MPC's model for `duration_s`: each tick the model state advances by
+// the tracker's planned contact forces and set-point joint velocities.
+LoopResult runLoop(const std::string& scene_name, double duration_s, double payload_kg = 0.0) {
+  const RobotModel& robot = referenceRobot();
+  const Scene scene = storedScene(scene_name);
+  const FootholdPlan plan = crawlOnScene(scene);
+  const GaitSchedule schedule(plan, robot, GaitConfig::forMagnet(robot.magnet()),
+                              scene.gravity_world, 0.0);
+  MpcConfig config;
+  config.time_limit_s = 10.0;  // unit tests do not depend on the machine's speed
+  config.payload_kg = payload_kg;
+  const double tick = 0.002, period = 0.01, safety = 2.0;
+  MpcTracker tracker(robot, config, safety, period, tick, 5, scene.gravity_world);
+  Mpc model(robot, config);  // the plant: the MPC's own dynamics
+
+  MpcState x;
+  x.p_world_base = plan.stances.front().T_world_base.translation();
+  x.q_world_base = Eigen::Quaterniond(plan.stances.front().T_world_base.linear());
+  for (Leg leg : kAllLegs) {
+    for (int j = 0; j < kJointsPerLeg; ++j) {
+      x.q_joints[jointIndex(leg, j)] = plan.stances.front().q[index(leg)][j];
+    }
+  }
+  const Eigen::Vector3d p_start = x.p_world_base;
+  const double foot_length = robot.legGeometry().foot_length_m;
+  const double hold_N = robot.magnet().normal_hold_N / safety;
+  RobotMeasurement m;
+  BaseEstimate estimate;
+  MpcKnot plant_knot;
+  plant_knot.gravity_world = scene.gravity_world;
+  LoopResult result;
+  std::array<bool, kNumLegs> was_stance{};
+  was_stance.fill(true);
+  std::array<double, kNumLegs> touchdown_s{};
+  touchdown_s.fill(-1e9);
+  for (double t = 0.0; t < duration_s && !schedule.finished(t); t += tick) {
+    MpcTrackerInput in;
+    in.t_s = t;
+    in.schedule = &schedule;
+    in.phase = schedule.phaseAt(t);
+    for (Leg leg : kAllLegs) {
+      const int i = index(leg);
+      in.stance[i] = schedule.inStance(leg, t);
+      if (in.stance[i] && !was_stance[i]) touchdown_s[i] = t;
+      was_stance[i] = in.stance[i];
+      in.stance_ankle_world[i] = schedule.foot(leg, t).ankle_world.p;
+    }
+    // Magnets: full force two pulses after touchdown, none from the schedule's switch-off.
+    const MagnetParams& mp = robot.magnet();
+    in.allowed_adhesion_N = [&](Leg leg, double when, double quality) {
+      const double since = when - touchdown_s[index(leg)];
+      return since >= mp.pulses_for_full_force * mp.switch_on_s ? hold_N * quality : 0.0;
+    };
+    estimate.T_world_base = Eigen::Translation3d(x.p_world_base) * x.q_world_base;
+    estimate.v_world_base = x.v_world_base;
+    estimate.w_base = x.w_base;
+    m.time_s = t;
+    for (Leg leg : kAllLegs) {
+      for (int j = 0; j < kJointsPerLeg; ++j) {
+        m.joints[jointIndex(leg, j)].position_rad = x.q_joints[jointIndex(leg, j)];
+        estimate.q_legs[index(leg)][j] = x.q_joints[jointIndex(leg, j)];
+      }
+    }
+    in.measurement = &m;
+    in.estimate = &estimate;
+    const MpcTrackerOutput& out = tracker.update(in);
+    if (out.solved_this_tick) {
+      ++result.solves;
+      result.failures += out.failed ? 1 : 0;
+    }
+    if (out.fatal) {
+      result.fatal = true;
+      break;
+    }
+    std::array<double, kNumJoints> dq{};
+    for (Leg leg : kAllLegs) {
+      const int i = index(leg);
+      for (int j = 0; j < kJointsPerLeg; ++j) dq[jointIndex(leg, j)] = out.dq[i][j];
+      plant_knot.legs[i].n_world = schedule.foot(leg, t).n_world;
+      plant_knot.q_joints[jointIndex(leg, 0)] = x.q_joints[jointIndex(leg, 0)];
+      plant_knot.q_joints[jointIndex(leg, 1)] = x.q_joints[jointIndex(leg, 1)];
+      plant_knot.q_joints[jointIndex(leg, 2)] = x.q_joints[jointIndex(leg, 2)];
+      if (in.stance[i]) {
+        const Eigen::Vector3d n = schedule.foot(leg, t).n_world.normalized();
+        result.max_pull_over_adhesion_N =
+            std::max(result.max_pull_over_adhesion_N,
+                     -out.f_world[i].dot(n) - in.allowed_adhesion_N(leg, t, 1.0));
+      }
+    }
+    plant_knot.q_world_base = x.q_world_base;
+    x = model.simulate(x, out.f_world, dq, plant_knot, tick);
+    const BodyReference body = schedule.body(t + tick);
+    result.max_base_error_m = std::max(result.max_base_error_m,
+                                       (x.p_world_base - body.T_world_base.translation()).norm());
+    const Eigen::Isometry3d T = Eigen::Translation3d(x.p_world_base) * x.q_world_base;
+    for (Leg leg : kAllLegs) {
+      const int i = index(leg);
+      if (!in.stance[i] || !schedule.inStance(leg, t + tick)) continue;
+      const Eigen::Vector3d q(x.q_joints[3 * i], x.q_joints[3 * i + 1], x.q_joints[3 * i + 2]);
+      const Eigen::Vector3d ankle = T * robot.leg(leg).ankle_base(q);
+      const FootReference f = schedule.foot(leg, t + tick);
+      (void)foot_length;
+      result.max_stance_ankle_drift_m =
+          std::max(result.max_stance_ankle_drift_m, (ankle - f.ankle_world.p).norm());
+    }
+  }
+  result.distance_m = (x.p_world_base - p_start).norm();
+  return result;
+}
+
+class MpcTrackerCrawl : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(MpcTrackerCrawl, FollowsTheGaitThroughLiftOffsAndTouchdowns) {
+  const LoopResult r = runLoop(GetParam(), 6.0);
+  EXPECT_FALSE(r.fatal);
+  EXPECT_GT(r.solves, 500);
+  EXPECT_LE(r.failures, r.solves / 50) << r.failures << " of " << r.solves << " solves failed";
+  EXPECT_LT(r.max_base_error_m, 0.03);
+  EXPECT_LT(r.max_stance_ankle_drift_m, 0.01);
+  EXPECT_LT(r.max_pull_over_adhesion_N, 5.0);
+  EXPECT_GT(r.distance_m, 0.1);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, MpcTrackerCrawl,
+                         ::testing::Values("flat_ground", "wall", "ceiling"));
+
+}  // namespace
+}  // namespace ferroclimb
