@@ -294,13 +294,25 @@ struct CrawlController::Impl {
         // Pulses that completed before the detected touchdown may have fired in the air.
         magnets[index(leg)].contact_since_s = t;
         push_samples = 0;
-        // Short of the planned ankle position the pad touched with an edge (the passive ankle
-        // tilts in the air): the stance presses it flat at the planned position. Beyond it (a late
-        // touchdown on a surface lower than planned) the foot stays where it touched.
+        // The stance holds the ankle where it touched, pressed a little further along the normal
+        // (the passive ankle may have touched with an edge of its pad and must flatten), but never
+        // beyond the planned ankle position when it touched short of it: the surface may be
+        // higher than planned (an early touchdown), or the pad may land on an edge (it flattens as
+        // the magnet pulls).
         const Eigen::Vector3d target = step.to.p_world + footLength() * n_to;
-        stance_ankle[index(leg)] = n_to.dot(estimator.ankle_world(leg) - target) > 0.0
-                                       ? target
-                                       : estimator.ankle_world(leg);
+        const Eigen::Vector3d touched = estimator.ankle_world(leg);
+        const double short_by = n_to.dot(touched - target);
+        // The springs hold the foot along the tibia in the air, so the pad meets the surface tilted
+        // by the ankle's tilt θ on its lowest corner; flat, the ankle is r sin θ − l (1 − cos θ)
+        // closer to the surface (r: the pad's corner radius, l: the foot length).
+        const Eigen::Vector3d n_base = telemetry.estimate.T_world_base.linear().transpose() * n_to;
+        const double tilt =
+            robot.leg(leg).ankleTilt_rad(telemetry.estimate.q_legs[index(leg)], n_base);
+        const double flatten = config.foot_pad_corner_radius_m * std::sin(tilt) -
+                               footLength() * (1.0 - std::cos(tilt));
+        const double wanted = std::max(0.0, flatten) + config.touchdown_press_m;
+        const double press = short_by > 0.0 ? std::min(short_by, wanted) : wanted;
+        stance_ankle[index(leg)] = touched - press * n_to;
         touchdown_time[index(leg)] = t;
         if (on_sent_step < p.step) {
           commandMagnet(leg, true, t);

@@ -94,6 +94,53 @@ TEST(SimRun, AFootThatFindsNoSurfaceEndsInASafeHoldNotAFall) {
   EXPECT_NE(r.failure.find("missed_touchdown"), std::string::npos) << r.failure;
 }
 
+/// flat_ground with the floor ahead of the front feet raised (> 0) or lowered (< 0) by `step_m`:
+/// the plan assumes one flat floor.
+Scene floorWithStep(double step_m) {
+  Scene scene = stored("flat_ground");
+  Solid near = scene.solids.front();  // the 14 m plate, top at z = 0, x from -2 to 12
+  Solid far = near;
+  near.name = "near_plate";
+  near.size_m.x() = 2.36;
+  near.T_world_solid.translation().x() = -2.0 + 2.36 / 2.0;
+  far.name = "far_plate";
+  far.size_m.x() = 11.64;
+  far.T_world_solid.translation().x() = 0.36 + 11.64 / 2.0;
+  far.T_world_solid.translation().z() += step_m;
+  scene.solids = {near, far};
+  return scene;
+}
+
+/// Every front foot that stands in contact beyond the step stands on the far plate's top: never
+/// below it, and no higher than a pad resting tilted on its corner.
+void expectFrontFeetStoodOnTheFarPlate(const SimRunResult& r, double top_z) {
+  int on_far_plate = 0;
+  for (const SimSample& s : r.samples) {
+    for (Leg leg : {Leg::kLF, Leg::kRF}) {
+      const FootSample& f = s.feet[index(leg)];
+      if (!f.contact || !f.planned_stance || f.p_world_foot.x() < 0.40) continue;
+      ++on_far_plate;
+      EXPECT_GT(f.p_world_foot.z(), top_z - 0.004) << s.t_s;
+      EXPECT_LT(f.p_world_foot.z(), top_z + 0.03) << s.t_s;
+    }
+  }
+  EXPECT_GT(on_far_plate, 100) << "the front feet reached the far plate";
+}
+
+TEST(SimRun, ALateTouchdownOnALowerFloorIsFoundAndTheCrawlGoesOn) {
+  const SimRunResult r = runSimulation(floorWithStep(-0.012), robot(), ikRun(10.0));
+  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_GE(r.steps_completed, 8);
+  expectFrontFeetStoodOnTheFarPlate(r, -0.012);
+}
+
+TEST(SimRun, AnEarlyTouchdownOnAHigherFloorIsFoundAndTheCrawlGoesOn) {
+  const SimRunResult r = runSimulation(floorWithStep(0.012), robot(), ikRun(10.0));
+  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_GE(r.steps_completed, 8);
+  expectFrontFeetStoodOnTheFarPlate(r, 0.012);
+}
+
 TEST(SimRun, LegOdometryDrivesTheCrawlOnTheGround) {
   SimRunOptions options = ikRun(8.0);
   options.leg_odometry = true;

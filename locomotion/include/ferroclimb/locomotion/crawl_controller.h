@@ -63,6 +63,12 @@ struct CrawlControllerConfig {
   double touchdown_settle_s = 0.25;
   /// ... and then takes its share of the load over this long.
   double load_transfer_s = 0.2;
+  /// A landed foot is held this far beyond where it touched along the surface normal (never beyond
+  /// the planned position when it touched short of it): the pad flattens and presses.
+  double touchdown_press_m = 0.005;
+  /// Distance from the foot's centre to the corner of its magnet pad (flattening a pad that landed
+  /// tilted on a corner needs the ankle to go further down).
+  double foot_pad_corner_radius_m = 0.042;
   /// Either signal must hold this long.
   double touchdown_persistence_s = 0.02;
   /// The landing magnet is commanded on no earlier than the schedule's lead and only once the
