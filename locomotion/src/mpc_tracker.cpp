@@ -7,6 +7,23 @@
 
 namespace ferroclimb {
 
+namespace {
+
+// The planned start of the swing under way at `t_s` (its foothold ankle).
+Eigen::Vector3d swingStart(const GaitSchedule& schedule, Leg leg, double t_s) {
+  const GaitPhase& p = schedule.phases()[schedule.phaseAt(t_s)];
+  return schedule.foot(leg, p.start_s).ankle_world.p;
+}
+
+// 1 at lift-off, 0 from the end of the swing's motion, smooth in between.
+double swingOffsetWeight(const GaitSchedule& schedule, double t_s) {
+  const GaitPhase& p = schedule.phases()[schedule.phaseAt(t_s)];
+  const double s = std::clamp((t_s - p.start_s) / std::max(p.motion_s, 1e-6), 0.0, 1.0);
+  return 1.0 - s * s * (3.0 - 2.0 * s);
+}
+
+}  // namespace
+
 bool ankleIkFrom(const LegKinematics& leg, const Eigen::Vector3d& p_base_ankle,
                  Eigen::Vector3d* q) {
   constexpr double kTolerance_m = 1e-4;
@@ -44,6 +61,8 @@ void MpcTracker::reset() {
   out_ = MpcTrackerOutput{};
   last_solve_s_ = -1e9;
   consecutive_failures_ = 0;
+  was_stance_.fill(true);
+  for (Eigen::Vector3d& o : swing_offset_) o.setZero();
 }
 
 void MpcTracker::fillKnots(const MpcTrackerInput& in) {
@@ -91,8 +110,19 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
       const int i = index(leg);
       // Now: the controller's own contact state; later: the schedule's.
       const bool stance_k = k == 0 ? in.stance[i] : schedule.inStance(leg, tk);
-      if (!stance_k) same_stance[i] = false;
       FootReference ref = schedule.foot(leg, tk);
+      if (!stance_k && k > 0) {
+        // A swing starts where its foot stands, not where the plan put it: the offset fades out
+        // over the swing (the swing under way keeps the offset it lifted with).
+        Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+        if (!in.stance[i]) {
+          offset = swing_offset_[i];
+        } else if (same_stance[i]) {
+          offset = held_ankle[i] - swingStart(schedule, leg, tk);
+        }
+        ref.ankle_world.p += swingOffsetWeight(schedule, tk) * offset;
+      }
+      if (!stance_k) same_stance[i] = false;
       const bool held_now = stance_k && same_stance[i];
       if (held_now) {
         ref.ankle_world.p = held_ankle[i];
@@ -136,6 +166,17 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
 
 const MpcTrackerOutput& MpcTracker::update(const MpcTrackerInput& in) {
   const double t = in.t_s;
+  for (Leg leg : kAllLegs) {
+    const int i = index(leg);
+    const Eigen::Vector3d ankle =
+        in.estimate->T_world_base * robot_.leg(leg).ankle_base(in.estimate->q_legs[i]);
+    if (in.stance[i]) {
+      last_stance_ankle_[i] = ankle;
+    } else if (was_stance_[i]) {
+      swing_offset_[i] = last_stance_ankle_[i] - swingStart(*in.schedule, leg, t);
+    }
+    was_stance_[i] = in.stance[i];
+  }
   out_.solved_this_tick = false;
   out_.failed = false;
   if (t - last_solve_s_ >= mpc_period_s_ - 1e-9) {
@@ -167,6 +208,11 @@ const MpcTrackerOutput& MpcTracker::update(const MpcTrackerInput& in) {
       }
       out_.f_world[i] = sol.f_world_foot[i];
     }
+    for (Leg leg : kAllLegs) {
+      const MpcLegReference& now = knots_[0].legs[index(leg)];
+      held_at_solve_[index(leg)] =
+          now.p_world_foot + robot_.legGeometry().foot_length_m * now.n_world;
+    }
     body_now_ = sol.predicted[0];
     body_next_ = sol.predicted.size() > 1 ? sol.predicted[1] : sol.predicted[0];
     solution_time_s_ = t;
@@ -186,9 +232,11 @@ const MpcTrackerOutput& MpcTracker::update(const MpcTrackerInput& in) {
 
 void MpcTracker::stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since_solve_s) {
   // The body pose the solution predicts at the set-point's time (its first interval: constant
-  // acceleration, rotation at the knot-0 rate), and the ankle held on its foothold under it: the
-  // joint PIDs then move the body along the plan and press a foot that landed on its pad's edge
-  // flat, while the feed-forward torques carry the planned forces.
+  // acceleration, rotation at the knot-0 rate), and the ankle held where the solve found it under
+  // that pose: the joint PIDs move the body along the plan while the feed-forward torques carry the
+  // planned forces. Holding the ankle anywhere else (the planned foothold of a foot that landed a
+  // centimetre off) would add PID forces the plan does not know of: they slid freshly landed feet
+  // with no adhesion yet and twisted the body on the wall.
   const int i = index(leg);
   const double s = since_solve_s;
   const Eigen::Vector3d a = (body_next_.v_world_base - body_now_.v_world_base) / knot_dt_s_;
@@ -202,7 +250,7 @@ void MpcTracker::stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since
                    Eigen::Quaterniond(Eigen::AngleAxisd(rotation.norm(), rotation.normalized()));
   }
   const Eigen::Matrix3d R = q_world_base.toRotationMatrix();
-  const Eigen::Vector3d r_world = in.stance_ankle_world[i] - p;
+  const Eigen::Vector3d r_world = held_at_solve_[i] - p;
   const Eigen::Vector3d p_base_ankle = R.transpose() * r_world;
   Eigen::Vector3d q = q_at_solve_[i] + dq_solution_[i] * s;
   if (!ankleIkFrom(robot_.leg(leg), p_base_ankle, &q)) {
@@ -225,14 +273,16 @@ void MpcTracker::swingSetpoint(const MpcTrackerInput& in, Leg leg) {
   // every solve would never press a landing foot onto the surface, and the touchdown signals
   // (push and gap) need it to. The controller keeps a late swing phase ending one tick ahead while
   // the foot searches for the surface: the reference is taken within the phase, where it keeps
-  // descending.
+  // descending. The trajectory is shifted by where the foot lifted off (fading out): a jump of
+  // the set-point at lift-off kicked the foot into the wall.
   const int i = index(leg);
   double t_next = in.t_s + tick_period_s_;
   const GaitPhase& phase = in.schedule->phases()[in.phase];
   if (phase.type == PhaseType::kSwing) {
     t_next = std::clamp(t_next, phase.start_s, phase.end_s - 1e-6);
   }
-  const FootReference ref = in.schedule->foot(leg, t_next);
+  FootReference ref = in.schedule->foot(leg, t_next);
+  ref.ankle_world.p += swingOffsetWeight(*in.schedule, t_next) * swing_offset_[i];
   const Eigen::Isometry3d& T_world_base = in.estimate->T_world_base;
   const Eigen::Matrix3d R_base_world = T_world_base.linear().transpose();
   Eigen::Vector3d q = in.estimate->q_legs[i];

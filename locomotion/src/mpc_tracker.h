@@ -2,10 +2,10 @@
 // MpcTracker (private to locomotion): the crawl controller's MPC path. Each MPC period it turns the
 // gait schedule into the MPC's reference knots (body, feet, contact states, the adhesion each
 // magnet will have, touchdown windows, joint references), solves from the estimated state, and
-// turns the solution into joint set-points every tick: stance legs hold their ankles on their
-// footholds under the body pose the solution predicts for the tick, with feed-forward torques
-// Jᵀ(−Rᵀf) for the planned contact forces; swing legs follow their foot trajectories from where
-// the body is.
+// turns the solution into joint set-points every tick: stance legs hold their ankles where they
+// stand under the body pose the solution predicts for the tick, with feed-forward torques
+// Jᵀ(−Rᵀf) for the planned contact forces; swing legs follow their foot trajectories (from where
+// the foot lifted) in the world from where the body is.
 
 #include <Eigen/Geometry>
 #include <array>
@@ -28,7 +28,8 @@ struct MpcTrackerInput {
   const GaitSchedule* schedule = nullptr;
   int phase = 0;                        ///< the controller's current phase of the schedule
   std::array<bool, kNumLegs> stance{};  ///< the controller's contact state now
-  /// Where each stance ankle is held, world frame.
+  /// Where the controller holds each stance ankle, world frame. Not used by the tracker: it
+  /// holds a stance foot where the measured state puts it (see stanceSetpoint in the source).
   std::array<Eigen::Vector3d, kNumLegs> stance_ankle_world{};
   /// Allowed normal pull of a stance foot's magnet at a (future) time by the commands already sent:
   /// (leg, time, quality) → N, capacity × quality ÷ safety factor.
@@ -78,6 +79,12 @@ class MpcTracker {
   std::array<Eigen::Vector3d, kNumLegs> q_at_solve_{}, dq_solution_{};
   /// The solution's body state at its first two knots (the set-points interpolate between them).
   MpcState body_now_, body_next_;
+  /// Each ankle where the last solve's measured state put it (held there while in stance).
+  std::array<Eigen::Vector3d, kNumLegs> held_at_solve_{};
+  /// Where each foot stood when it lifted, less the swing's planned start (the swing reference is
+  /// shifted by it, fading out over the swing).
+  std::array<Eigen::Vector3d, kNumLegs> last_stance_ankle_{}, swing_offset_{};
+  std::array<bool, kNumLegs> was_stance_{true, true, true, true};
   double knot_dt_s_ = 0.02;
 };
 
