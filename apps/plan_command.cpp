@@ -16,6 +16,7 @@
 #include "ferroclimb/foothold_planner/plan_checker.h"
 #include "ferroclimb/foothold_planner/plan_image.h"
 #include "json_output.h"
+#include "plan_json.h"
 
 namespace ferroclimb::apps {
 namespace {
@@ -93,78 +94,11 @@ nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::
   return out;
 }
 
-Eigen::Vector3d vec(const nlohmann::json& j, const std::string& file, const std::string& key) {
-  if (!j.is_array() || j.size() != 3) throw InputError(file + ": " + key + ": expected [x, y, z]");
-  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
-}
-
-Eigen::Isometry3d pose(const nlohmann::json& j, const std::string& file, const std::string& key) {
-  const auto& q = j.at("base_quaternion_wxyz");
-  if (!q.is_array() || q.size() != 4) throw InputError(file + ": " + key + ": bad quaternion");
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
-  T.translation() = vec(j.at("base_position"), file, key + ".base_position");
-  return T;
-}
-
-Foothold foot(const nlohmann::json& j, const std::string& file, const std::string& key) {
-  Foothold f;
-  f.p_world = vec(j.at("p"), file, key + ".p");
-  f.n_world = vec(j.at("normal"), file, key + ".normal").normalized();
-  f.surface_id = j.value("surface_id", -1);
-  f.quality = j.value("quality", 1.0);
-  return f;
-}
-
 int runCheck(const PlanArgs& args) {
-  nlohmann::json j;
-  {
-    std::ifstream in(args.check);
-    if (!in) throw InputError(args.check + ": cannot read the plan");
-    try {
-      in >> j;
-    } catch (const std::exception& e) {
-      throw InputError(args.check + ": not JSON (" + e.what() + ")");
-    }
-  }
-  FootholdPlan plan;
-  std::optional<PlanGoal> goal;
-  std::string scene_file = args.scene;
-  try {
-    if (j.at("status") != "found")
-      throw InputError(args.check + ": status is " + j.at("status").dump() + ", no plan to check");
-    if (scene_file.empty()) scene_file = j.at("scene").get<std::string>();
-    PlanStance s;
-    s.T_world_base = pose(j.at("start"), args.check, "start");
-    for (Leg l : kAllLegs)
-      s.feet[index(l)] = foot(j.at("start").at("feet").at(toString(l)), args.check, "start.feet");
-    plan.stances.push_back(s);
-    for (const auto& js : j.at("steps")) {
-      PlanStep st;
-      const auto leg = legFromString(js.at("leg").get<std::string>());
-      if (!leg) throw InputError(args.check + ": steps: unknown leg " + js.at("leg").dump());
-      st.leg = *leg;
-      st.from = plan.stances.back().feet[index(*leg)];
-      st.to.p_world = vec(js.at("to"), args.check, "steps.to");
-      st.to.n_world = vec(js.at("normal"), args.check, "steps.normal").normalized();
-      st.to.surface_id = js.value("surface_id", -1);
-      st.to.quality = js.value("quality", 1.0);
-      st.T_world_base = pose(js.at("body"), args.check, "steps.body");
-      plan.steps.push_back(st);
-      PlanStance next = plan.stances.back();
-      next.T_world_base = st.T_world_base;
-      next.feet[index(*leg)] = st.to;
-      plan.stances.push_back(next);
-    }
-    plan.T_world_base_final = pose(j.at("final"), args.check, "final");
-    plan.swing_clearance_m = j.value("swing_clearance_m", 0.05);
-    const auto& g = j.at("goal");
-    goal = PlanGoal{vec(g.at("base_position"), args.check, "goal.base_position"),
-                    vec(g.at("base_normal"), args.check, "goal.base_normal"),
-                    g.at("tolerance_m").get<double>()};
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(args.check + ": not a plan (" + e.what() + ")");
-  }
+  const PlanFile file = readPlanFile(args.check);
+  const FootholdPlan& plan = file.plan;
+  const std::optional<PlanGoal> goal = file.goal;
+  const std::string scene_file = args.scene.empty() ? file.scene : args.scene;
   const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
   const Scene scene = loadScene(resolveScene(scene_file));
   const SceneMesh mesh(scene);

@@ -18,6 +18,7 @@
 #include "ferroclimb/core/robot_model.h"
 #include "ferroclimb/datasets/scene.h"
 #include "json_output.h"
+#include "plan_json.h"
 
 namespace ferroclimb::apps {
 namespace {
@@ -33,6 +34,7 @@ struct SimArgs {
   std::string out;
   bool quiet = false;
   std::string state = "truth";
+  std::string plan;
 };
 
 double percentile(std::vector<double> v, double p) {
@@ -128,6 +130,7 @@ void runSim(const SimArgs& args) {
     throw InputError("sim: --state must be truth or legs, not '" + args.state + "'");
   }
   options.leg_odometry = args.state == "legs";
+  if (!args.plan.empty()) options.plan = readPlanFile(args.plan).plan;
   const std::string scene_file = resolveScene(args.scene);
   const Scene scene = loadScene(scene_file);
   const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
@@ -172,6 +175,8 @@ void addSimCommand(CLI::App& app) {
   cmd->add_option("--payload-kg", args->payload_kg, "payload on the body, kg (default 0)");
   cmd->add_option("--speed", args->speed_m_s,
                   "body speed limit, m/s (default 0: as fast as the controller sustains)");
+  cmd->add_option("--plan", args->plan,
+                  "walk this foothold plan (ferroclimb plan's JSON) instead of the built-in crawl");
   cmd->add_option("--robot", args->robot, "robot configuration (default config/magnecko.yaml)");
   cmd->add_option("--out", args->out, "output folder (report.json, plots)")->required();
   cmd->add_option("--state", args->state,

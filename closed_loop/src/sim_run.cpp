@@ -74,8 +74,40 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
   Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
   T_start.linear() = start.R_world_base.normalized().toRotationMatrix();
   T_start.translation() = start.base_position_world;
-  const FootholdPlan plan = generateCrawl(robot, T_start, *start.feet_world,
-                                          goal->base_position_world, scene.gravity_world, crawl);
+  FootholdPlan plan;
+  if (options.plan) {
+    plan = *options.plan;
+    const std::string inconsistent = plan.consistencyError();
+    if (!inconsistent.empty()) throw InputError("sim: the plan is inconsistent: " + inconsistent);
+    const PlanStance& s0 = plan.stances.front();
+    bool same_start = (s0.T_world_base.translation() - T_start.translation()).norm() < 0.01;
+    for (Leg leg : kAllLegs) {
+      same_start = same_start &&
+                   (s0.feet[index(leg)].p_world - (*start.feet_world)[index(leg)]).norm() < 0.01;
+    }
+    if (!same_start) {
+      throw InputError("sim: the plan does not start at stance '" + start.name + "' of " +
+                       scene.source_file);
+    }
+    // Joint angles of every stance (a plan read from JSON has none): the leg IK.
+    for (size_t k = 0; k < plan.stances.size(); ++k) {
+      PlanStance& s = plan.stances[k];
+      const Eigen::Isometry3d T_base_world = s.T_world_base.inverse();
+      for (Leg leg : kAllLegs) {
+        const Foothold& f = s.feet[index(leg)];
+        const Eigen::Vector3d n_base = T_base_world.linear() * f.n_world;
+        const IkResult ik = robot.leg(leg).inverseFoot(T_base_world * f.p_world, n_base);
+        if (ik.status != IkStatus::kOk) {
+          throw InputError("sim: plan stance " + std::to_string(k) + ": leg " + toString(leg) +
+                           " cannot reach its foothold (" + toString(ik.status) + ")");
+        }
+        s.q[index(leg)] = ik.q;
+      }
+    }
+  } else {
+    plan = generateCrawl(robot, T_start, *start.feet_world, goal->base_position_world,
+                         scene.gravity_world, crawl);
+  }
 
   SimConfig sim_config;
   sim_config.payload_kg = options.payload_kg;

@@ -51,6 +51,17 @@ TEST_F(SimCli, AFailedRunReportsWhyAndExitsOne) {
   EXPECT_FALSE(j["fell"].get<bool>());
 }
 
+TEST_F(SimCli, WalksTheFootholdPlannersPlan) {
+  ASSERT_EQ(run("plan --scene wall --goal near --out " + path("plan.json")).exit_code, 0);
+  const Result r = run("sim --scene wall --goal near --plan " + path("plan.json") +
+                       " --controller ik --duration 30 --quiet --out " + path("out"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(read(path("out/report.json")));
+  EXPECT_TRUE(j["goal_reached"].get<bool>());
+  const auto plan = nlohmann::json::parse(read(path("plan.json")));
+  EXPECT_EQ(j["steps"].get<size_t>(), plan["steps"].size()) << "every planned step walked";
+}
+
 TEST_F(SimCli, BadInputExitsTwoAndLeavesNothing) {
   expectBadInput("sim --scene " + path("missing.yaml") + " --out " + path("out"), "missing.yaml");
   write(path("broken.yaml"), "format: 1\nname: [unclosed\n");
@@ -58,6 +69,9 @@ TEST_F(SimCli, BadInputExitsTwoAndLeavesNothing) {
   expectBadInput("sim --scene wall --controller pid --out " + path("out"), "pid");
   expectBadInput("sim --scene wall --duration -3 --out " + path("out"), "--duration");
   expectBadInput("sim --scene wall --goal nowhere --out " + path("out"), "nowhere");
+  write(path("plan.json"), "{\"status\": \"found\", \"steps\": 3}\n");
+  expectBadInput("sim --scene wall --plan " + path("plan.json") + " --out " + path("out"),
+                 "plan.json");
   expectNothingNamed("out");
 }
 

@@ -1,0 +1,87 @@
+#include "plan_json.h"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "ferroclimb/core/errors.h"
+
+namespace ferroclimb::apps {
+namespace {
+
+Eigen::Vector3d vec(const nlohmann::json& j, const std::string& file, const std::string& key) {
+  if (!j.is_array() || j.size() != 3) throw InputError(file + ": " + key + ": expected [x, y, z]");
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+Eigen::Isometry3d pose(const nlohmann::json& j, const std::string& file, const std::string& key) {
+  const auto& q = j.at("base_quaternion_wxyz");
+  if (!q.is_array() || q.size() != 4) throw InputError(file + ": " + key + ": bad quaternion");
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  T.translation() = vec(j.at("base_position"), file, key + ".base_position");
+  return T;
+}
+
+Foothold foot(const nlohmann::json& j, const std::string& file, const std::string& key) {
+  Foothold f;
+  f.p_world = vec(j.at("p"), file, key + ".p");
+  f.n_world = vec(j.at("normal"), file, key + ".normal").normalized();
+  f.surface_id = j.value("surface_id", -1);
+  f.quality = j.value("quality", 1.0);
+  return f;
+}
+
+}  // namespace
+
+PlanFile readPlanFile(const std::string& path) {
+  nlohmann::json j;
+  {
+    std::ifstream in(path);
+    if (!in) throw InputError(path + ": cannot read the plan");
+    try {
+      in >> j;
+    } catch (const std::exception& e) {
+      throw InputError(path + ": not JSON (" + e.what() + ")");
+    }
+  }
+  PlanFile out;
+  FootholdPlan& plan = out.plan;
+  try {
+    if (j.at("status") != "found")
+      throw InputError(path + ": status is " + j.at("status").dump() + ", no plan to check");
+    out.scene = j.at("scene").get<std::string>();
+    PlanStance s;
+    s.T_world_base = pose(j.at("start"), path, "start");
+    for (Leg l : kAllLegs)
+      s.feet[index(l)] = foot(j.at("start").at("feet").at(toString(l)), path, "start.feet");
+    plan.stances.push_back(s);
+    for (const auto& js : j.at("steps")) {
+      PlanStep st;
+      const auto leg = legFromString(js.at("leg").get<std::string>());
+      if (!leg) throw InputError(path + ": steps: unknown leg " + js.at("leg").dump());
+      st.leg = *leg;
+      st.from = plan.stances.back().feet[index(*leg)];
+      st.to.p_world = vec(js.at("to"), path, "steps.to");
+      st.to.n_world = vec(js.at("normal"), path, "steps.normal").normalized();
+      st.to.surface_id = js.value("surface_id", -1);
+      st.to.quality = js.value("quality", 1.0);
+      st.T_world_base = pose(js.at("body"), path, "steps.body");
+      plan.steps.push_back(st);
+      PlanStance next = plan.stances.back();
+      next.T_world_base = st.T_world_base;
+      next.feet[index(*leg)] = st.to;
+      plan.stances.push_back(next);
+    }
+    plan.T_world_base_final = pose(j.at("final"), path, "final");
+    plan.swing_clearance_m = j.value("swing_clearance_m", 0.05);
+    const auto& g = j.at("goal");
+    out.goal = PlanGoal{vec(g.at("base_position"), path, "goal.base_position"),
+                        vec(g.at("base_normal"), path, "goal.base_normal"),
+                        g.at("tolerance_m").get<double>()};
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path + ": not a plan (" + e.what() + ")");
+  }
+  return out;
+}
+
+}  // namespace ferroclimb::apps
