@@ -61,6 +61,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     // faster steps, so it walks the gait the published baseline was compared with (shorter
     // strides, slower swings) instead of the MPC's.
     crawl.stride_m = 0.24;
+    crawl.ground_stride_m = 0.24;
     gait.swing_duration_s = 0.5;
     gait.swing_duration_ground_s = 0.4;
     gait.max_body_speed_m_s = 0.25;

@@ -102,7 +102,8 @@ FootholdPlan generateCrawl(const RobotModel& robot, const Eigen::Isometry3d& T_w
         std::ostringstream msg;
         msg << "crawl: " << what << ": leg " << toString(leg) << " cannot reach its foothold ("
             << (ik.status != IkStatus::kOk ? toString(ik.status) : std::string("ankle tilt"))
-            << "); use a shorter stride than " << config.stride_m << " m";
+            << "); use a shorter stride than "
+            << (ground ? config.ground_stride_m : config.stride_m) << " m";
         throw RunError(msg.str());
       }
       stance->q[index(leg)] = ik.q;
@@ -131,7 +132,9 @@ FootholdPlan generateCrawl(const RobotModel& robot, const Eigen::Isometry3d& T_w
   auto planar = [&](const Eigen::Vector3d& p) { return Eigen::Vector2d(u.dot(p), v.dot(p)); };
   const Eigen::Vector3d com_base = robot.rigidBodyAtNominalStance().com_base;
 
-  const double quarter = config.stride_m / 4.0;
+  const double stride = ground ? config.ground_stride_m : config.stride_m;
+  if (!(stride > 0.0)) throw InputError("crawl: ground_stride_m must be > 0");
+  const double quarter = stride / 4.0;
   auto along = [&](int k) { return std::clamp((k - 3) * quarter, 0.0, distance); };
   PlanStance current = start;
   const Eigen::Vector3d p_final = p0 + distance * heading;
@@ -142,7 +145,7 @@ FootholdPlan generateCrawl(const RobotModel& robot, const Eigen::Isometry3d& T_w
     const Leg leg = order[cycle_step % kNumLegs];
     const double a = along(cycle_step);
     const Eigen::Vector3d target =
-        p0 + offset[index(leg)] + std::min(a + config.stride_m / 2.0, distance) * heading;
+        p0 + offset[index(leg)] + std::min(a + stride / 2.0, distance) * heading;
     const bool all_final = a >= distance - 1e-9 && [&] {
       for (Leg l : kAllLegs) {
         if ((current.feet[index(l)].p_world - (p_final + offset[index(l)])).norm() > 1e-6)

@@ -15,6 +15,7 @@ using testing::storedScene;
 void expectStraightCrawlToGoal(const std::string& scene_name, const CrawlConfig& config) {
   const Scene scene = storedScene(scene_name);
   const FootholdPlan plan = crawlOnScene(scene, config, "near");
+  const double stride = scene_name == "flat_ground" ? config.ground_stride_m : config.stride_m;
   ASSERT_EQ(plan.consistencyError(), "") << scene_name;
   ASSERT_GT(plan.steps.size(), 8u);
   // The body ends at the goal, on the start plane.
@@ -25,8 +26,8 @@ void expectStraightCrawlToGoal(const std::string& scene_name, const CrawlConfig&
   int full_strides = 0;
   for (const PlanStep& step : plan.steps) {
     const double d = (step.to.p_world - step.from.p_world).norm();
-    EXPECT_LE(d, config.stride_m + 1e-9);
-    if (std::abs(d - config.stride_m) < 1e-6) ++full_strides;
+    EXPECT_LE(d, stride + 1e-9);
+    if (std::abs(d - stride) < 1e-6) ++full_strides;
     EXPECT_NEAR(step.to.n_world.dot(step.from.n_world), 1.0, 1e-12);
   }
   EXPECT_GT(full_strides, 0);
@@ -37,7 +38,7 @@ void expectStraightCrawlToGoal(const std::string& scene_name, const CrawlConfig&
     for (Leg leg : kAllLegs) {
       const Eigen::Vector3d rel = s.feet[index(leg)].p_world - s.T_world_base.translation();
       const Eigen::Vector3d rel0 = (*start.feet_world)[index(leg)] - start.base_position_world;
-      EXPECT_LE((rel - rel0).norm(), config.stride_m / 2 + 0.1) << scene_name << " stance " << k;
+      EXPECT_LE((rel - rel0).norm(), stride / 2 + 0.1) << scene_name << " stance " << k;
     }
   }
 }
@@ -94,6 +95,7 @@ TEST(CrawlGenerator, MovesTheBodyStraightOnWallsWhereMagnetsHold) {
 TEST(CrawlGenerator, ReportsAStrideTheLegsCannotReach) {
   CrawlConfig config;
   config.stride_m = 0.9;
+  config.ground_stride_m = 0.9;
   EXPECT_THROW(crawlOnScene(storedScene("flat_ground"), config), RunError);
 }
 
