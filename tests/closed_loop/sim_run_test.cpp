@@ -53,6 +53,31 @@ TEST(SimRun, IkBaselineCrawlsOnGroundWallAndCeilingWithoutFalling) {
   }
 }
 
+TEST(SimRun, MpcCrawlsOnGroundWallAndCeilingWithoutFalling) {
+  for (const char* name : {"flat_ground", "wall", "ceiling"}) {
+    SimRunOptions options = ikRun(12.0);
+    options.controller = ControllerKind::kMpc;
+    const SimRunResult r = runSimulation(stored(name), robot(), options);
+    EXPECT_TRUE(r.success) << name << ": " << r.failure;
+    EXPECT_GT(r.distance_m, 0.3) << name;
+    EXPECT_LT(r.rms_base_position_error_m, 0.03) << name;
+    expectWithinLimits(r);
+    // One solve every 10 ms, none failed.
+    EXPECT_NEAR(static_cast<double>(r.mpc_solve_ms.size()), 1200.0, 5.0) << name;
+    EXPECT_EQ(r.mpc_failures, 0) << name;
+  }
+}
+
+TEST(SimRun, MpcCarriesTheSevenAndAHalfKilogramPayloadOnTheCeiling) {
+  SimRunOptions options = ikRun(10.0);
+  options.controller = ControllerKind::kMpc;
+  options.payload_kg = 7.5;
+  const SimRunResult r = runSimulation(stored("ceiling"), robot(), options);
+  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_GT(r.distance_m, 0.2);
+  expectWithinLimits(r);
+}
+
 TEST(SimRun, CarriesTheSevenAndAHalfKilogramPayloadOnTheCeiling) {
   SimRunOptions options = ikRun(10.0);
   options.payload_kg = 7.5;
