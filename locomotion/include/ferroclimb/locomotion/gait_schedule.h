@@ -21,7 +21,7 @@ struct GaitConfig {
   /// Swing duration, by the orientation of the surface the foot leaves (on the ground the magnets
   /// do not carry the robot, so the legs may move faster).
   double swing_duration_s = 0.4;
-  double swing_duration_ground_s = 0.3;
+  double swing_duration_ground_s = 0.35;
   /// Swing duration of plan step `step` given whether its stance is ground.
   double swingDuration(bool ground) const {
     return ground ? swing_duration_ground_s : swing_duration_s;
