@@ -28,7 +28,8 @@ void addBenchCommand(CLI::App& app) {
     } else if (*name == "mpc") {
       code = bench::runMpcBench(*args);
     } else {
-      throw InputError("bench: unknown benchmark '" + *name + "' (expected perception|mapping|mpc)");
+      throw InputError("bench: unknown benchmark '" + *name +
+                       "' (expected perception|mapping|mpc)");
     }
     if (code != 0) throw RunError("bench " + *name + " failed");
   });

@@ -253,10 +253,9 @@ Eigen::Vector3d RobotModel::legGravityTorques(Leg l, const Eigen::Vector3d& q,
   auto energy = [&](const Eigen::Vector3d& qq) {
     const Eigen::Vector3d pitch = leg.hipPitch_base(qq), knee = leg.knee_base(qq),
                           ankle = leg.ankle_base(qq);
-    const Eigen::Vector3d weighted = actuator_.mass_kg * (pitch + knee) +
-                                     0.5 * leg_link_mass_kg_ * (0.5 * (pitch + knee)) +
-                                     0.5 * leg_link_mass_kg_ * (0.5 * (knee + ankle)) +
-                                     foot_mass_kg_ * ankle;
+    const Eigen::Vector3d weighted =
+        actuator_.mass_kg * (pitch + knee) + 0.5 * leg_link_mass_kg_ * (0.5 * (pitch + knee)) +
+        0.5 * leg_link_mass_kg_ * (0.5 * (knee + ankle)) + foot_mass_kg_ * ankle;
     return -g_base.dot(weighted);
   };
   Eigen::Vector3d tau;

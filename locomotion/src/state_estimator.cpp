@@ -24,8 +24,8 @@ const BaseEstimate& StateEstimator::update(const RobotMeasurement& m,
     const Eigen::Vector3d p_base_ankle = kin.ankle_base(estimate_.q_legs[i]);
     p_sum += p_world_ankle_[i] - R * p_base_ankle;
     // The ankle is still: 0 = v + R (ω × p + J q̇).
-    v_sum += -R * (estimate_.w_base.cross(p_base_ankle) + kin.jacobian(estimate_.q_legs[i]) *
-                                                              estimate_.dq_legs[i]);
+    v_sum += -R * (estimate_.w_base.cross(p_base_ankle) +
+                   kin.jacobian(estimate_.q_legs[i]) * estimate_.dq_legs[i]);
     ++n;
   }
   if (n > 0) {
