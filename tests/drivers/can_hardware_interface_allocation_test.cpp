@@ -1,37 +1,13 @@
 // read() and write() of the CAN backend do not allocate after construction, in normal running and
-// while faults are being reported. The counting operator new below replaces the global one for
-// this test executable; it counts only while a test has switched counting on.
+// while faults are being reported. The counting operator new of
+// tests/common/counting_new.h replaces the global one for this test executable.
 
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "common/counting_new.h"
 #include "drivers/virtual_robot_bus.h"
 #include "ferroclimb/drivers/can_hardware_interface.h"
 #include "ferroclimb/drivers/joint_motor_protocol.h"
-
-namespace {
-
-std::atomic<bool>& countingOn() {
-  static std::atomic<bool> on{false};
-  return on;
-}
-std::atomic<long>& allocations() {
-  static std::atomic<long> count{0};
-  return count;
-}
-
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (countingOn().load(std::memory_order_relaxed)) allocations().fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace ferroclimb {
 namespace {
@@ -67,14 +43,14 @@ TEST(CanHardwareInterfaceAllocation, ReadAndWriteDoNotAllocateAfterConstruction)
     if (i == 100 || i == 1200) command.magnets[1] = MagnetCommand::kOn;
     if (i == 700) command.magnets[1] = MagnetCommand::kOff;
 
-    countingOn() = true;
+    test::allocationCountingOn() = true;
     const HardwareStatus written = hw.write(command);
-    countingOn() = false;
+    test::allocationCountingOn() = false;
     robot.tick(kPeriod_s);
-    countingOn() = true;
+    test::allocationCountingOn() = true;
     const HardwareStatus read = hw.read(&m);
-    countingOn() = false;
-    counted += allocations().exchange(0);
+    test::allocationCountingOn() = false;
+    counted += test::allocationCount().exchange(0);
     faults += !written.ok() + !read.ok();
   }
   EXPECT_GT(faults, 10);  // the fault paths did run

@@ -1,35 +1,11 @@
 // The simulated robot's read() and write(), and the physics step that runs its motor controllers
-// and magnets, do not allocate after construction. The counting operator new below replaces the
-// global one for this test executable; it counts only while a test has switched counting on.
+// and magnets, do not allocate after construction. The counting operator new of
+// tests/common/counting_new.h replaces the global one for this test executable.
 
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "common/counting_new.h"
 #include "ferroclimb/sim/sim_world.h"
-
-namespace {
-
-std::atomic<bool>& simCountingOn() {
-  static std::atomic<bool> on{false};
-  return on;
-}
-std::atomic<long>& simAllocations() {
-  static std::atomic<long> count{0};
-  return count;
-}
-
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (simCountingOn().load(std::memory_order_relaxed)) simAllocations().fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace ferroclimb {
 namespace {
@@ -48,8 +24,8 @@ TEST(SimWorldAllocation, ReadWriteAndPhysicsStepsDoNotAllocate) {
   for (int i = 0; i < kNumJoints; ++i) {
     command.joints[i] = {measurement.joints[i].position_rad, 0.0, 0.0, 150.0, 3.0};
   }
-  simAllocations() = 0;
-  simCountingOn() = true;
+  test::allocationCount() = 0;
+  test::allocationCountingOn() = true;
   for (int i = 0; i < 1000; ++i) {
     // The left front magnet switched off and on again on the way: the EPM paths too.
     command.magnets[index(Leg::kLF)] =
@@ -58,8 +34,8 @@ TEST(SimWorldAllocation, ReadWriteAndPhysicsStepsDoNotAllocate) {
     world.hardware().write(command);
     world.step(0.0025);
   }
-  simCountingOn() = false;
-  EXPECT_EQ(simAllocations().load(), 0);
+  test::allocationCountingOn() = false;
+  EXPECT_EQ(test::allocationCount().load(), 0);
   EXPECT_FALSE(world.fell()) << world.fallReason();
 }
 
