@@ -145,7 +145,8 @@ bool finiteKnot(const MpcKnot& k) {
   }
   for (const MpcLegReference& leg : k.legs) {
     if (!leg.p_world_foot.allFinite() || !leg.n_world.allFinite() || leg.n_world.norm() < 1e-6 ||
-        !std::isfinite(leg.adhesion_N) || !std::isfinite(leg.friction_coefficient)) {
+        !std::isfinite(leg.adhesion_N) || !std::isfinite(leg.holding_N) ||
+        !std::isfinite(leg.friction_coefficient)) {
       return false;
     }
   }
@@ -473,6 +474,7 @@ class Mpc::Impl {
       leg.n_base_ref = R_ref.transpose() * leg.n_world;
       leg.p_world_ankle_target = r.p_world_foot + model_.legs[i].foot_m * leg.n_world;
       leg.adhesion_N = std::max(0.0, r.adhesion_N);
+      leg.cone_adhesion_N = std::max(leg.adhesion_N, r.holding_N);
       leg.mu = std::max(0.0, r.friction_coefficient);
       leg.min_push_N = config_.min_touchdown_force_N;
       leg.f_ref = r.stance ? f_share : Eigen::Vector3d::Zero();
@@ -602,7 +604,8 @@ class Mpc::Impl {
         if (!leg.stance) {
           v.swing_force_N = std::max(v.swing_force_N, f.norm());
         } else {
-          v.friction_cone_N = std::max(v.friction_cone_N, f_t - leg.mu * (f_n + leg.adhesion_N));
+          v.friction_cone_N =
+              std::max(v.friction_cone_N, f_t - leg.mu * (f_n + leg.cone_adhesion_N));
           v.pull_N = std::max(v.pull_N, -f_n - leg.adhesion_N);
           if (leg.s_touchdown > 0.0) {
             v.touchdown_force_N = std::max(v.touchdown_force_N, leg.min_push_N - f_n);

@@ -60,7 +60,8 @@ struct KnotLeg {
   Eigen::Vector3d n_world = Eigen::Vector3d::UnitZ();
   Eigen::Vector3d n_base_ref = Eigen::Vector3d::UnitZ();  ///< for the contact point's lever arm
   Eigen::Vector3d f_ref = Eigen::Vector3d::Zero();
-  double adhesion_N = 0.0;
+  double adhesion_N = 0.0;       ///< allowed normal pull
+  double cone_adhesion_N = 0.0;  ///< the friction cone's shift (the magnet's holding force)
   double mu = 0.5;
   double min_push_N = 0.0;  ///< touchdown bound (used when s_touchdown > 0)
   double s_force = 0.0, s_foot = 0.0, s_cone = 0.0, s_touchdown = 0.0;
@@ -269,7 +270,7 @@ void knotResidual(const ModelParams& model, const KnotData& k, const T* x, const
     if (leg.s_cone > 0.0) {
       using std::sqrt;
       const Vec3<T> f_t = f - f_n * n;
-      const T h_cone = T(leg.mu) * (f_n + T(leg.adhesion_N)) -
+      const T h_cone = T(leg.mu) * (f_n + T(leg.cone_adhesion_N)) -
                        sqrt(f_t.squaredNorm() + T(k.friction_eps_N * k.friction_eps_N));
       r[kRowCone + i] = T(leg.s_cone) * shortfall(h_cone, k.cone_margin_N);
       r[kRowPull + i] = T(leg.s_cone) * shortfall(f_n + T(leg.adhesion_N), k.cone_margin_N);

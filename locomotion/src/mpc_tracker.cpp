@@ -145,6 +145,9 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
                        : 0.0;
       }
       lr.adhesion_N = adhesion;
+      // The friction cone takes what the magnet holds, the pull keeps the safety factor (the rule
+      // of the controller's support check).
+      lr.holding_N = adhesion * safety_factor_;
       lr.recent_touchdown = stance_k && ref.since_touchdown_s < full_force_s;
       // Joint reference: IK of the reference ankle under the reference body, continued from the
       // previous knot (an unreachable point keeps the previous knot's joints).

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "ferroclimb/core/errors.h"
@@ -108,6 +109,37 @@ TEST(Mpc, CeilingStanceHangsFromTheMagnetsWithinAdhesion) {
     EXPECT_LT(f_n, 0.0) << "a ceiling foot pulls on the steel";
     EXPECT_GE(f_n, -60.0 - 0.5);
   }
+}
+
+// A wall stance whose magnets may pull only 40 N but hold 280 N in shear: the weight hangs on the
+// friction the holding force gives, with no foot pulling more than allowed. Without the holding
+// force the cone (μ (f_n + 40 N)) cannot carry the weight and the moment at once.
+TEST(Mpc, FrictionConeTakesTheHoldingForceWhileThePullStaysAllowed) {
+  const RobotModel robot = loadRobot();
+  const MpcStance stance = stanceOn(robot, Surface::kWall, 40.0);
+  auto worstCone = [&](double holding_N, MpcSolution* last) {
+    Mpc mpc(robot, testConfig());
+    const double tick = mpc.config().tick_period_s;
+    std::vector<MpcKnot> ref = stanceReference(robot, stance, mpc.knotTimes_s(), 0.0);
+    MpcState x = referenceState(ref[0]);
+    double worst = 0.0;
+    for (int i = 0; i < 30; ++i) {
+      fillStanceReference(robot, stance, mpc.knotTimes_s(), i * tick, nullptr, &ref);
+      for (MpcKnot& k : ref) {
+        for (MpcLegReference& leg : k.legs) leg.holding_N = holding_N;
+      }
+      *last = mpc.solve(x, ref, tick);
+      if (i >= 10) worst = std::max(worst, last->violation.friction_cone_N);
+      x = mpc.simulate(x, last->f_world_foot, last->dq_joints, ref[0], tick);
+    }
+    return worst;
+  };
+  MpcSolution held, plain;
+  EXPECT_LT(worstCone(280.0, &held), 0.5);
+  for (int i = 0; i < kNumLegs; ++i) {
+    EXPECT_GE(held.f_world_foot[i].dot(stance.n_world), -40.0 - 0.5) << "leg " << i;
+  }
+  EXPECT_GT(worstCone(0.0, &plain), 5.0);
 }
 
 class MpcStepping : public ::testing::TestWithParam<Surface> {};

@@ -105,6 +105,11 @@ struct MpcLegReference {
   Eigen::Vector3d n_world = Eigen::Vector3d::UnitZ();      ///< surface normal, out of the steel
   /// Normal pull the caller allows: capacity × quality ÷ safety factor; 0 on non-steel.
   double adhesion_N = 0.0;
+  /// What the magnet holds there (capacity × quality): it shifts the friction cone,
+  /// μ (f_n + holding_N) ≥ |f_t|, while the pull stays within adhesion_N (the rule of the
+  /// controller's support check). The cone never takes less than adhesion_N: a reference that sets
+  /// only adhesion_N keeps the cone as conservative as the pull.
+  double holding_N = 0.0;
   double friction_coefficient = 160.0 / 280.0;
   /// The EPM is still magnetising after touchdown: the foot must push with at least
   /// MpcConfig::min_touchdown_force_N.
@@ -150,7 +155,7 @@ struct MpcViolation {
   double stance_foot_error_m = 0.0;  ///< stance ankle off its foothold
   double swing_foot_error_m = 0.0;   ///< swing ankle off its trajectory
   double swing_force_N = 0.0;
-  double friction_cone_N = 0.0;     ///< max(0, |f_t| − μ(f_n + F_mag))
+  double friction_cone_N = 0.0;     ///< max(0, |f_t| − μ(f_n + F_hold))
   double pull_N = 0.0;              ///< max(0, −f_n − F_mag)
   double touchdown_force_N = 0.0;   ///< max(0, F_min − f_n) on touchdown knots
   double joint_torque_Nm = 0.0;     ///< beyond the torque limit
