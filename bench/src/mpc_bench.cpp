@@ -186,9 +186,9 @@ int runMpcBench(const std::vector<std::string>& args) {
   coarse.near_horizon_s = 0.4;
   coarse.far_dt_s = 0.05;
   variants.push_back({"  same, 0.05 s knots after 0.4 s", coarse, true});
-  MpcConfig two = ours;
-  two.max_iterations = 2;
-  variants.push_back({"  same, 2 iterations per tick", two, true});
+  MpcConfig one = ours;
+  one.max_iterations = 1;
+  variants.push_back({"  same, 1 iteration per tick", one, true});
   MpcConfig structured_ad = ours;
   structured_ad.backend = MpcBackend::kStructuredAutoDiff;
   variants.push_back({"structured autodiff", structured_ad, false});
@@ -202,9 +202,9 @@ int runMpcBench(const std::vector<std::string>& args) {
   }
   const double tick_s = 0.01;
   std::printf(
-      "MPC real-time iteration, %d ticks of %.0f ms per scenario, 1 iteration per tick, "
-      "one thread\n",
-      ticks, 1e3 * tick_s);
+      "MPC real-time iteration, %d ticks of %.0f ms per scenario, %d iterations per tick "
+      "unless said, one thread\n",
+      ticks, 1e3 * tick_s, ours.max_iterations);
   std::printf(
       "wall: solve() wall-clock time; cpu: its thread's CPU time (one core, whatever "
       "else runs)\n");

@@ -71,7 +71,10 @@ struct MpcConfig {
   /// near_horizon_s >= horizon_s the grid is uniform.
   double near_horizon_s = 1.0;
   double far_dt_s = 0.05;
-  int max_iterations = 1;       ///< real-time iteration: one Gauss-Newton step per tick
+  /// Real-time iteration: Gauss-Newton steps per tick. Two: one step lags at contact switches
+  /// (docs/MPC.md), and in closed loop on the simulated wall with a 7.5 kg payload the lag let the
+  /// plan drift until solves failed; the second step costs ~1.7 ms.
+  int max_iterations = 2;
   double time_limit_s = 0.012;  ///< a solve that takes longer is reported late (kTimeLimit)
   /// Time between two solve() calls, used to shift the previous solution as warm start when the
   /// caller does not say (solve's elapsed_s < 0).
