@@ -32,7 +32,7 @@ struct LoopResult {
 
 // Runs the tracker against the MPC's model for `duration_s`: each tick the model state advances by
 // the tracker's planned contact forces and set-point joint velocities.
-LoopResult runLoop(const std::string& scene_name, double duration_s, double payload_kg = 0.0) {
+LoopResult runLoop(const std::string& scene_name, double duration_s) {
   const RobotModel& robot = referenceRobot();
   const Scene scene = storedScene(scene_name);
   const FootholdPlan plan = crawlOnScene(scene);
@@ -40,7 +40,6 @@ LoopResult runLoop(const std::string& scene_name, double duration_s, double payl
                               scene.gravity_world, 0.0);
   MpcConfig config;
   config.time_limit_s = 10.0;  // unit tests do not depend on the machine's speed
-  config.payload_kg = payload_kg;
   const double tick = 0.002, period = 0.01, safety = 2.0;
   MpcTracker tracker(robot, config, safety, period, tick, 5, scene.gravity_world);
   Mpc model(robot, config);  // the plant: the MPC's own dynamics
@@ -54,7 +53,6 @@ LoopResult runLoop(const std::string& scene_name, double duration_s, double payl
     }
   }
   const Eigen::Vector3d p_start = x.p_world_base;
-  const double foot_length = robot.legGeometry().foot_length_m;
   const double hold_N = robot.magnet().normal_hold_N / safety;
   RobotMeasurement m;
   BaseEstimate estimate;
@@ -109,9 +107,6 @@ LoopResult runLoop(const std::string& scene_name, double duration_s, double payl
       const int i = index(leg);
       for (int j = 0; j < kJointsPerLeg; ++j) dq[jointIndex(leg, j)] = out.dq[i][j];
       plant_knot.legs[i].n_world = schedule.foot(leg, t).n_world;
-      plant_knot.q_joints[jointIndex(leg, 0)] = x.q_joints[jointIndex(leg, 0)];
-      plant_knot.q_joints[jointIndex(leg, 1)] = x.q_joints[jointIndex(leg, 1)];
-      plant_knot.q_joints[jointIndex(leg, 2)] = x.q_joints[jointIndex(leg, 2)];
       if (in.stance[i]) {
         const Eigen::Vector3d n = schedule.foot(leg, t).n_world.normalized();
         result.max_pull_over_adhesion_N =
@@ -119,6 +114,8 @@ LoopResult runLoop(const std::string& scene_name, double duration_s, double payl
                      -out.f_world[i].dot(n) - in.allowed_adhesion_N(leg, t, 1.0));
       }
     }
+    // The plant's composite body is the one of the robot's current joints.
+    plant_knot.q_joints = x.q_joints;
     plant_knot.q_world_base = x.q_world_base;
     x = model.simulate(x, out.f_world, dq, plant_knot, tick);
     const BodyReference body = schedule.body(t + tick);
@@ -128,10 +125,10 @@ LoopResult runLoop(const std::string& scene_name, double duration_s, double payl
     for (Leg leg : kAllLegs) {
       const int i = index(leg);
       if (!in.stance[i] || !schedule.inStance(leg, t + tick)) continue;
-      const Eigen::Vector3d q(x.q_joints[3 * i], x.q_joints[3 * i + 1], x.q_joints[3 * i + 2]);
+      const Eigen::Vector3d q(x.q_joints[jointIndex(leg, 0)], x.q_joints[jointIndex(leg, 1)],
+                              x.q_joints[jointIndex(leg, 2)]);
       const Eigen::Vector3d ankle = T * robot.leg(leg).ankle_base(q);
       const FootReference f = schedule.foot(leg, t + tick);
-      (void)foot_length;
       result.max_stance_ankle_drift_m =
           std::max(result.max_stance_ankle_drift_m, (ankle - f.ankle_world.p).norm());
     }
@@ -151,6 +148,64 @@ TEST_P(MpcTrackerCrawl, FollowsTheGaitThroughLiftOffsAndTouchdowns) {
   EXPECT_LT(r.max_stance_ankle_drift_m, 0.01);
   EXPECT_LT(r.max_pull_over_adhesion_N, 5.0);
   EXPECT_GT(r.distance_m, 0.1);
+}
+
+// A foot that stands 2 cm off its planned foothold when it lifts: the swing set-point starts where
+// the foot is (a jump to the planned start kicked the foot into the wall in the simulation), and
+// lands on the planned foothold.
+TEST(MpcTracker, SwingStartsWhereTheFootLiftedAndEndsOnTheFoothold) {
+  const RobotModel& robot = referenceRobot();
+  const Scene scene = storedScene("flat_ground");
+  const FootholdPlan plan = crawlOnScene(scene);
+  const GaitSchedule schedule(plan, robot, GaitConfig::forMagnet(robot.magnet()),
+                              scene.gravity_world, 0.0);
+  MpcConfig config;
+  config.time_limit_s = 10.0;
+  const double tick = 0.002;
+  MpcTracker tracker(robot, config, 2.0, 0.01, tick, 5, scene.gravity_world);
+  const Leg leg = plan.steps.front().leg;
+  const int i = index(leg);
+  const double lift_s = schedule.liftOff_s(0);
+
+  BaseEstimate estimate;
+  estimate.T_world_base = schedule.body(lift_s).T_world_base;
+  const Eigen::Vector3d planned = schedule.foot(leg, lift_s).ankle_world.p;
+  const Eigen::Vector3d off = planned + Eigen::Vector3d(0.02, 0.0, 0.0);
+  const Eigen::Isometry3d T_base_world = estimate.T_world_base.inverse();
+  for (Leg l : kAllLegs) {
+    estimate.q_legs[index(l)] = plan.stances.front().q[index(l)];
+    const Eigen::Vector3d target = l == leg ? off : schedule.foot(l, lift_s).ankle_world.p;
+    ASSERT_TRUE(ankleIkFrom(robot.leg(l), T_base_world * target, &estimate.q_legs[index(l)]));
+  }
+  RobotMeasurement m;
+  for (Leg l : kAllLegs) {
+    for (int j = 0; j < kJointsPerLeg; ++j) {
+      m.joints[jointIndex(l, j)].position_rad = estimate.q_legs[index(l)][j];
+    }
+  }
+  MpcTrackerInput in;
+  in.measurement = &m;
+  in.estimate = &estimate;
+  in.schedule = &schedule;
+  in.allowed_adhesion_N = [](Leg, double, double) { return 140.0; };
+  in.stance.fill(true);
+  in.t_s = lift_s - 0.02;
+  in.phase = schedule.phaseAt(in.t_s);
+  tracker.update(in);
+  in.stance[i] = false;
+  in.t_s = lift_s;
+  in.phase = schedule.phaseAt(lift_s + 1e-6);
+  const MpcTrackerOutput& out = tracker.update(in);
+  ASSERT_TRUE(out.have_solution);
+  const Eigen::Vector3d start = estimate.T_world_base * robot.leg(leg).ankle_base(out.q[i]);
+  EXPECT_LT((start - off).norm(), 0.003) << "the set-point starts where the foot stands";
+  // Near the end of the swing the offset has faded: the foot aims at the planned foothold.
+  const GaitPhase& swing = schedule.phases()[in.phase];
+  in.t_s = swing.start_s + swing.motion_s - tick;
+  const MpcTrackerOutput& late = tracker.update(in);
+  const Eigen::Vector3d end = estimate.T_world_base * robot.leg(leg).ankle_base(late.q[i]);
+  const Eigen::Vector3d target = schedule.foot(leg, swing.start_s + swing.motion_s).ankle_world.p;
+  EXPECT_LT((end - target).norm(), 0.002);
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, MpcTrackerCrawl,
