@@ -59,7 +59,8 @@ nlohmann::json reportJson(const SimRunResult& r, const std::string& scene_file) 
        iterations.empty()
            ? 0.0
            : std::accumulate(iterations.begin(), iterations.end(), 0.0) / iterations.size()},
-      {"failures", r.mpc_failures}};
+      {"failures", r.mpc_failures},
+      {"late_solves", r.mpc_late_solves}};
   return {{"success", r.success},
           {"scene", r.scene},
           {"scene_file", scene_file},

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/core/robot_model.h"
@@ -15,6 +16,9 @@
 
 namespace ferroclimb {
 namespace {
+
+/// The MPC's time limit on the robot (CrawlControllerConfig::mpc_time_limit_s by default).
+constexpr double kRealTimeLimit_s = 0.012;
 
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
@@ -119,6 +123,9 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
   cc.source =
       options.controller == ControllerKind::kMpc ? JointTargetSource::kMpc : JointTargetSource::kIk;
   cc.gait = gait;
+  // Simulated time: a solve is never late, so that a run does not depend on the machine's load;
+  // the report counts the solves that would have been late on the robot.
+  cc.mpc_time_limit_s = 3600.0;
   cc.payload_kg = options.payload_kg;
   cc.payload_position_base = sim_config.payload_position_base;
   CrawlController controller(robot, plan, cc, scene.gravity_world);
@@ -189,6 +196,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     hardware.write(command);
     if (tel.mpc_solved_this_tick) {
       solve_ms.push_back(tel.mpc_solve_ms);
+      if (tel.mpc_solve_ms > 1000.0 * kRealTimeLimit_s) ++result.mpc_late_solves;
       result.mpc_iterations.push_back(tel.mpc_iterations);
       if (tel.mpc_failed) ++result.mpc_failures;
     }

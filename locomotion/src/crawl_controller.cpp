@@ -63,6 +63,7 @@ struct CrawlController::Impl {
       mc.payload_kg = config.payload_kg;
       mc.payload_position_base = config.payload_position_base;
       mc.tick_period_s = config.mpc_period_s;
+      mc.time_limit_s = config.mpc_time_limit_s;
       mpc = std::make_unique<MpcTracker>(robot, mc, config.adhesion_safety_factor,
                                          config.mpc_period_s, config.tick_period_s,
                                          config.max_consecutive_solver_failures, gravity);

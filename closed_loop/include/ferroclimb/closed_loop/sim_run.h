@@ -81,6 +81,9 @@ struct SimRunResult {
   std::vector<double> mpc_solve_ms;  ///< every MPC solve (empty for the IK baseline)
   std::vector<int> mpc_iterations;
   int mpc_failures = 0;  ///< solves that fell back to the previous solution
+  /// Solves slower than the 12 ms the controller allows on the robot (in simulation the time guard
+  /// is off so that runs are reproducible; on the robot these would have been late).
+  int mpc_late_solves = 0;
   Eigen::Vector3d gravity_world = Eigen::Vector3d(0, 0, -9.81);
   std::vector<SimSample> samples;  ///< every record_period_s
 };

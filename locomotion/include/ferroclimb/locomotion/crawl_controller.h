@@ -76,6 +76,9 @@ struct CrawlControllerConfig {
   double magnet_on_distance_m = 0.003;
   /// A lift-off held back longer than this (the remaining feet cannot hold the robot) is a fault.
   double max_liftoff_wait_s = 4.0;
+  /// A solve that takes longer (wall-clock) is late: the previous solution is used. Set far out in
+  /// simulation runs, which are synchronous in simulated time and must not depend on the load.
+  double mpc_time_limit_s = 0.012;
   /// This many MPC failures in a row put the robot in the safe hold.
   int max_consecutive_solver_failures = 5;
 };
