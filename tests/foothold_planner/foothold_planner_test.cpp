@@ -88,7 +88,11 @@ TEST(FootholdPlanner, FindsACheckedPlanAlongACeiling) {
 }
 
 TEST(FootholdPlanner, ClimbsFromTheWallOntoTheCeilingWithACheckedPlan) {
-  const Outcome o = planAndCheck("wall_to_ceiling", "");
+  FootholdPlannerConfig config;
+  // The planner's budget is wall-clock time; under ctest -j with other tests running the default
+  // was too short for some seeds (a found plan returns as soon as it is checked).
+  config.time_budget_s = 30.0;
+  const Outcome o = planAndCheck("wall_to_ceiling", "", config);
   ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
   EXPECT_TRUE(o.check.ok) << o.check.summary();
   const FootholdPlan& p = o.result.plan;
