@@ -283,7 +283,11 @@ struct CrawlController::Impl {
       // Blocked by the surface: the ankle stays behind its reference, which keeps descending
       // along the normal at the end of the swing and during the touchdown search.
       const Eigen::Vector3d n_to = step.to.n_world.normalized();
-      const double gap = n_to.dot(estimator.ankle_world(leg) - schedule.foot(leg, t).ankle_world.p);
+      // The swing's reference at t: during the search the phase's end is retimed to t + tick each
+      // tick, so t itself may already sit on the boundary of the next phase.
+      const double t_in_swing = std::min(t, p.end_s - 1e-6);
+      const double gap =
+          n_to.dot(estimator.ankle_world(leg) - schedule.foot(leg, t_in_swing).ankle_world.p);
       const bool contact_signal = (progress >= config.touchdown_min_progress &&
                                    push - push_baseline_N >= config.touchdown_force_N) ||
                                   (progress >= 1.0 && gap >= config.touchdown_gap_m);
@@ -432,7 +436,6 @@ struct CrawlController::Impl {
     in.schedule = &schedule;
     in.phase = phase;
     in.stance = stance;
-    in.stance_ankle_world = stance_ankle;
     in.allowed_adhesion_N = [this](Leg leg, double when, double quality) {
       return allowedAdhesion(leg, when, quality);
     };

@@ -28,9 +28,6 @@ struct MpcTrackerInput {
   const GaitSchedule* schedule = nullptr;
   int phase = 0;                        ///< the controller's current phase of the schedule
   std::array<bool, kNumLegs> stance{};  ///< the controller's contact state now
-  /// Where the controller holds each stance ankle, world frame. Not used by the tracker: it
-  /// holds a stance foot where the measured state puts it (see stanceSetpoint in the source).
-  std::array<Eigen::Vector3d, kNumLegs> stance_ankle_world{};
   /// Allowed normal pull of a stance foot's magnet at a (future) time by the commands already sent:
   /// (leg, time, quality) → N, capacity × quality ÷ safety factor.
   std::function<double(Leg, double, double)> allowed_adhesion_N;
