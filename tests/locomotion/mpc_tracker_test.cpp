@@ -73,7 +73,6 @@ LoopResult runLoop(const std::string& scene_name, double duration_s) {
       in.stance[i] = schedule.inStance(leg, t);
       if (in.stance[i] && !was_stance[i]) touchdown_s[i] = t;
       was_stance[i] = in.stance[i];
-      in.stance_ankle_world[i] = schedule.foot(leg, t).ankle_world.p;
     }
     // Magnets: full force two pulses after touchdown, none from the schedule's switch-off.
     const MagnetParams& mp = robot.magnet();
