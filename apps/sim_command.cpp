@@ -37,21 +37,12 @@ struct SimArgs {
   std::string plan;
 };
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = p * (v.size() - 1);
-  const size_t i = static_cast<size_t>(pos);
-  const double frac = pos - i;
-  return i + 1 < v.size() ? v[i] * (1 - frac) + v[i + 1] * frac : v[i];
-}
-
 nlohmann::json reportJson(const SimRunResult& r, const std::string& scene_file) {
   std::vector<double> iterations(r.mpc_iterations.begin(), r.mpc_iterations.end());
   nlohmann::json mpc = {
       {"solves", r.mpc_solve_ms.size()},
-      {"median_solve_ms", percentile(r.mpc_solve_ms, 0.5)},
-      {"p99_solve_ms", percentile(r.mpc_solve_ms, 0.99)},
+      {"median_solve_ms", r.mpcSolvePercentile_ms(0.5)},
+      {"p99_solve_ms", r.mpcSolvePercentile_ms(0.99)},
       {"max_solve_ms", r.mpc_solve_ms.empty()
                            ? 0.0
                            : *std::max_element(r.mpc_solve_ms.begin(), r.mpc_solve_ms.end())},
@@ -154,7 +145,7 @@ void runSim(const SimArgs& args) {
             << (result.success ? "ok" : "FAILED") << ", " << result.distance_m << " m in "
             << result.sim_time_s << " s (" << result.mean_speed_mps << " m/s)";
   if (!result.mpc_solve_ms.empty()) {
-    std::cout << ", MPC median " << percentile(result.mpc_solve_ms, 0.5) << " ms";
+    std::cout << ", MPC median " << result.mpcSolvePercentile_ms(0.5) << " ms";
   }
   std::cout << "\nreport: " << folder.target() << "/report.json\n";
   for (const auto& p : plot_names) {

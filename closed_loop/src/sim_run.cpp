@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
-#include <limits>
 
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/core/robot_model.h"
@@ -19,15 +18,6 @@ namespace {
 
 /// The MPC's time limit on the robot (CrawlControllerConfig::mpc_time_limit_s by default).
 constexpr double kRealTimeLimit_s = 0.012;
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = p * (v.size() - 1);
-  const size_t i = static_cast<size_t>(pos);
-  const double frac = pos - i;
-  return i + 1 < v.size() ? v[i] * (1 - frac) + v[i + 1] * frac : v[i];
-}
 
 }  // namespace
 
@@ -153,7 +143,6 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
   double err_sq_sum = 0.0;
   int err_count = 0;
   const double tick = cc.tick_period_s;
-  std::vector<double> solve_ms;
   auto record = [&](const SimTruth& truth, const ControllerTelemetry& tel) {
     SimSample s;
     s.t_s = truth.time_s;
@@ -182,26 +171,26 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
 
   bool hold_reported = false;
   double hold_since = -1.0;
+  SimTruth truth = world.truth();  // of the state the next tick reads
   while (world.time_s() < options.duration_s - 1e-9) {
     status = hardware.read(&measurement);
     BaseEstimate truth_state;
     if (!options.leg_odometry) {
-      const SimTruth now = world.truth();
-      truth_state.T_world_base = now.T_world_base;
-      truth_state.v_world_base = now.v_world_base;
-      truth_state.w_base = now.T_world_base.linear().transpose() * now.w_world_base;
+      truth_state.T_world_base = truth.T_world_base;
+      truth_state.v_world_base = truth.v_world_base;
+      truth_state.w_base = truth.T_world_base.linear().transpose() * truth.w_world_base;
     }
     const ControllerTelemetry& tel = controller.update(
         measurement, status, &command, options.leg_odometry ? nullptr : &truth_state);
     hardware.write(command);
     if (tel.mpc_solved_this_tick) {
-      solve_ms.push_back(tel.mpc_solve_ms);
+      result.mpc_solve_ms.push_back(tel.mpc_solve_ms);
       if (tel.mpc_solve_ms > 1000.0 * kRealTimeLimit_s) ++result.mpc_late_solves;
       result.mpc_iterations.push_back(tel.mpc_iterations);
       if (tel.mpc_failed) ++result.mpc_failures;
     }
     world.step(tick);
-    const SimTruth truth = world.truth();
+    truth = world.truth();
     for (int i = 0; i < kNumJoints; ++i) {
       result.max_joint_torque_Nm = std::max(result.max_joint_torque_Nm, std::abs(truth.tau[i]));
       result.max_joint_speed_rad_s = std::max(result.max_joint_speed_rad_s, std::abs(truth.dq[i]));
@@ -222,13 +211,14 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     result.releases_refused = tel.releases_refused;
     if (options.progress && truth.time_s + 1e-9 >= next_progress) {
       const double d = heading.dot(truth.T_world_base.translation() - p_start);
-      std::fprintf(
-          stderr, "\rsim: %s %s  t %.1f/%.1f s  distance %.3f m  steps %d%s", scene.name.c_str(),
-          toString(options.controller), truth.time_s, options.duration_s, d, tel.steps_completed,
-          solve_ms.empty() ? ""
-                           : (std::string("  mpc median ") +
-                              std::to_string(percentile(solve_ms, 0.5)).substr(0, 5) + " ms")
-                                 .c_str());
+      std::fprintf(stderr, "\rsim: %s %s  t %.1f/%.1f s  distance %.3f m  steps %d%s",
+                   scene.name.c_str(), toString(options.controller), truth.time_s,
+                   options.duration_s, d, tel.steps_completed,
+                   result.mpc_solve_ms.empty()
+                       ? ""
+                       : (std::string("  mpc median ") +
+                          std::to_string(result.mpcSolvePercentile_ms(0.5)).substr(0, 5) + " ms")
+                             .c_str());
       next_progress += 1.0;
     }
     if (world.fell()) {
@@ -251,14 +241,12 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     }
   }
   if (options.progress) std::fprintf(stderr, "\n");
-  const SimTruth truth = world.truth();
   result.sim_time_s = truth.time_s;
   result.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   result.distance_m = heading.dot(truth.T_world_base.translation() - p_start);
   result.mean_speed_mps = result.sim_time_s > 0.0 ? result.distance_m / result.sim_time_s : 0.0;
   result.rms_base_position_error_m = err_count > 0 ? std::sqrt(err_sq_sum / err_count) : 0.0;
-  result.mpc_solve_ms = std::move(solve_ms);
   if (!result.goal_reached && result.failure.empty() &&
       (truth.T_world_base.translation() - goal->base_position_world).norm() <= goal->tolerance_m) {
     result.goal_reached = true;

@@ -88,6 +88,7 @@ struct CrawlController::Impl {
   double liftoff_wait_since_s = -1.0;
   double push_baseline_N = 0.0;
   double contact_signal_s = 0.0;
+  double unreachable_s = 0.0;
   int push_samples = 0;
   bool refused_this_step = false;
 
@@ -163,7 +164,6 @@ struct CrawlController::Impl {
   /// Can the stance feet other than `without` hold the robot at time t? `lifting_contact`: the
   /// released foot still touches (it may push, not pull).
   bool supportHolds(Leg without, double t, bool released_still_touches) const {
-    const FootholdPlan& plan = schedule.plan();
     const PlanStance& ps = phaseStance();
     std::array<SupportContact, kNumLegs> contacts;
     for (Leg leg : kAllLegs) {
@@ -180,7 +180,6 @@ struct CrawlController::Impl {
       c.adhesion_N = allowed * config.adhesion_safety_factor;
       c.pull_limit_N = allowed;
     }
-    (void)plan;
     const Eigen::Vector3d com = telemetry.estimate.T_world_base * com_base;
     return checkSupport(contacts, mass_kg, com, gravity, config.support_cone_shrink).feasible;
   }
@@ -189,7 +188,7 @@ struct CrawlController::Impl {
     const GaitPhase& p = schedule.phases()[phase];
     const FootholdPlan& plan = schedule.plan();
     if (p.type == PhaseType::kFinalShift) return plan.stances.back();
-    return p.type == PhaseType::kSwing ? plan.stances[p.step] : plan.stances[p.step];
+    return plan.stances[p.step];
   }
 
   void enterHold(HoldReason reason, const RobotMeasurement& m) {
@@ -537,8 +536,12 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
     if (d.config.source == JointTargetSource::kMpc) {
       d.mpcTargets(t, m);
       if (!d.holding && !d.have_solution) d.ikTargets(tel.reference, t);
-    } else if (!d.ikTargets(tel.reference, t)) {
-      // A leg's reference is out of reach: keep its last target; tolerated for a few ticks.
+    } else {
+      // A leg whose reference is out of reach keeps its last target for a moment (a reference
+      // grazing a joint limit); persistently out of reach is a fault.
+      d.unreachable_s =
+          d.ikTargets(tel.reference, t) ? 0.0 : d.unreachable_s + d.config.tick_period_s;
+      if (d.unreachable_s > d.config.max_unreachable_s) d.enterHold(HoldReason::kUnreachable, m);
     }
   }
   // Each leg's own weight on its motors is compensated: for a foot in the air (so that the swing

@@ -178,6 +178,15 @@ TEST(SimRun, LegOdometryDrivesTheCrawlOnTheGround) {
   }
 }
 
+TEST(SimRunResult, SolveTimePercentilesInterpolateBetweenSortedSolves) {
+  SimRunResult r;
+  EXPECT_DOUBLE_EQ(r.mpcSolvePercentile_ms(0.5), 0.0);
+  r.mpc_solve_ms = {4.0, 1.0, 3.0, 2.0};
+  EXPECT_DOUBLE_EQ(r.mpcSolvePercentile_ms(0.0), 1.0);
+  EXPECT_DOUBLE_EQ(r.mpcSolvePercentile_ms(0.5), 2.5);
+  EXPECT_DOUBLE_EQ(r.mpcSolvePercentile_ms(1.0), 4.0);
+}
+
 TEST(SimRun, RejectsBadOptionsNamingThem) {
   const Scene scene = stored("flat_ground");
   SimRunOptions options = ikRun(0.0);

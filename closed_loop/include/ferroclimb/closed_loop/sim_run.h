@@ -86,6 +86,9 @@ struct SimRunResult {
   int mpc_late_solves = 0;
   Eigen::Vector3d gravity_world = Eigen::Vector3d(0, 0, -9.81);
   std::vector<SimSample> samples;  ///< every record_period_s
+
+  /// Percentile p (0..1, linear interpolation) of mpc_solve_ms; 0 without solves.
+  double mpcSolvePercentile_ms(double p) const;
 };
 
 /// Runs the scene's first start stance toward the goal. Throws InputError for a bad scene, goal or

@@ -79,6 +79,8 @@ struct CrawlControllerConfig {
   /// A solve that takes longer (wall-clock) is late: the previous solution is used. Set far out in
   /// simulation runs, which are synchronous in simulated time and must not depend on the load.
   double mpc_time_limit_s = 0.012;
+  /// IK baseline: a leg reference out of the leg's reach for longer than this is a fault.
+  double max_unreachable_s = 0.1;
   /// This many MPC failures in a row put the robot in the safe hold.
   int max_consecutive_solver_failures = 5;
 };

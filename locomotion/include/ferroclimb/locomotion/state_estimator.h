@@ -32,11 +32,6 @@ class StateEstimator {
   const BaseEstimate& update(const RobotMeasurement& m, const std::array<bool, kNumLegs>& stance);
   /// Records a touchdown: the ankle's world position from the current estimate.
   void touchdown(Leg leg);
-  /// Records a touchdown at a known ankle position (the planned one, when the foot touched with
-  /// its edge short of it and the stance will press it flat there).
-  void touchdownAt(Leg leg, const Eigen::Vector3d& p_world_ankle) {
-    p_world_ankle_[index(leg)] = p_world_ankle;
-  }
   /// Replaces the body pose and twist by an external source (a simulator's ground truth, a
   /// motion-capture system); joint states stay those of the last update().
   void setBaseState(const Eigen::Isometry3d& T_world_base, const Eigen::Vector3d& v_world_base,
