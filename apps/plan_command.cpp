@@ -1,8 +1,11 @@
 // ferroclimb plan --scene SCENE [--map MAP.ot] [--start NAME] [--goal NAME] --out plan.json
-// [--image plan.png]: a foothold plan from a scene's stance to its goal over a SurfaceMap (the
-// scene's true surfaces, or a saved map), as JSON (ARCHITECTURE.md). ferroclimb plan --check
+// [--image plan.png] [--image-3d plan3d.png] [--debug-dir DIR]: a foothold plan from a scene's
+// stance to its goal over a SurfaceMap (the scene's true surfaces, or a saved map), as JSON
+// (ARCHITECTURE.md), with pictures: the unfolded net of the surfaces the plan uses, a 3D
+// perspective view, and one net picture per step (DIR/step_000.png, ...). ferroclimb plan --check
 // PLAN.json [--scene SCENE]: re-verifies a written plan against the scene's true geometry.
 
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -13,6 +16,7 @@
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/datasets/scene_mesh.h"
 #include "ferroclimb/foothold_planner/foothold_planner.h"
+#include "ferroclimb/foothold_planner/plan_3d_image.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
 #include "ferroclimb/foothold_planner/plan_image.h"
 #include "json_output.h"
@@ -28,6 +32,8 @@ struct PlanArgs {
   std::string goal;
   std::string out;
   std::string image;
+  std::string image_3d;
+  std::string debug_dir;
   std::string check;
   std::string robot;
   std::string planner = "bitstar";
@@ -113,6 +119,30 @@ int runCheck(const PlanArgs& args) {
   return 0;
 }
 
+namespace fs = std::filesystem;
+
+/// An output's folder must exist before the planning time goes into it.
+void checkOutput(const std::string& flag, const std::string& path) {
+  if (path.empty()) return;
+  const fs::path parent = fs::absolute(path).parent_path();
+  if (!fs::is_directory(parent))
+    throw InputError("plan: " + flag + " " + path + ": folder " + parent.string() +
+                     " does not exist");
+  if (fs::is_directory(path)) throw InputError("plan: " + flag + " " + path + ": is a folder");
+}
+
+/// The debug folder is created now (a file in its place, or no permission, is bad input).
+void prepareDebugDir(const std::string& dir) {
+  if (dir.empty()) return;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw InputError("plan: --debug-dir " + dir + ": exists and is not a folder");
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw InputError("plan: --debug-dir " + dir + ": cannot create the folder" +
+                     (ec ? " (" + ec.message() + ")" : ""));
+}
+
 void runPlan(const PlanArgs& args) {
   if (!args.check.empty()) {
     runCheck(args);
@@ -123,13 +153,18 @@ void runPlan(const PlanArgs& args) {
   if (args.time_budget_s <= 0) throw InputError("plan: --time-budget must be positive");
   if (args.safety_factor < 1.0) throw InputError("plan: --safety-factor must be at least 1");
   if (args.payload_kg < 0) throw InputError("plan: --payload must not be negative");
+  checkOutput("--out", args.out);
+  checkOutput("--image", args.image);
+  checkOutput("--image-3d", args.image_3d);
+  prepareDebugDir(args.debug_dir);
   const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
   const std::string scene_file = resolveScene(args.scene);
   const Scene scene = loadScene(scene_file);
   std::unique_ptr<SurfaceMap> map;
+  std::unique_ptr<SceneMesh> mesh;  // drawn in the 3D view when the plan is on the true surfaces
   if (args.map.empty()) {
-    const SceneMesh mesh(scene);
-    map = std::make_unique<SurfaceMap>(SurfaceMap::fromScene(mesh, robot.adhesion()));
+    mesh = std::make_unique<SceneMesh>(scene);
+    map = std::make_unique<SurfaceMap>(SurfaceMap::fromScene(*mesh, robot.adhesion()));
   } else {
     map = std::make_unique<SurfaceMap>(SurfaceMap::load(args.map));
   }
@@ -144,6 +179,12 @@ void runPlan(const PlanArgs& args) {
   const PlanResult result = planner.plan(request);
   writeTextAtomically(args.out, planJson(result, request, scene_file).dump(2) + "\n");
   if (!args.image.empty()) writePlanImage(args.image, *map, request, result);
+  if (!args.image_3d.empty())
+    writePlan3dImage(args.image_3d, *map, request, result, mesh.get(), robot.bodySize_m());
+  if (!args.debug_dir.empty()) {
+    const int n = writePlanStepImages(args.debug_dir, *map, request, result, &std::cerr);
+    std::cerr << "plan: " << n << " step pictures -> " << args.debug_dir << "\n";
+  }
   std::cerr << "plan: " << toString(result.status) << ", " << result.plan.steps.size()
             << " steps in " << result.planning_time_s << " s -> " << args.out << "\n";
   if (result.status != PlanStatus::kFound)
@@ -161,7 +202,12 @@ void addPlanCommand(CLI::App& app) {
   cmd->add_option("--start", args->start, "start stance name (default: the scene's first)");
   cmd->add_option("--goal", args->goal, "goal name (default: the scene's first)");
   cmd->add_option("--out", args->out, "plan JSON to write");
-  cmd->add_option("--image", args->image, "debug picture (PNG) to write");
+  cmd->add_option("--image", args->image,
+                  "picture (PNG) of the plan on the unfolded net of its surfaces");
+  cmd->add_option("--image-3d", args->image_3d,
+                  "3D perspective picture (PNG) of the scene (or the map) with the plan");
+  cmd->add_option("--debug-dir", args->debug_dir,
+                  "folder for one net picture per step (step_000.png, ...), created");
   cmd->add_option("--check", args->check, "re-verify this plan JSON against the true scene");
   cmd->add_option("--robot", args->robot, "robot configuration (default: config/magnecko.yaml)");
   cmd->add_option("--planner", args->planner, "rrtconnect | rrtstar | prmstar | bitstar");
