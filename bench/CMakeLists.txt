@@ -11,7 +11,8 @@ file(GLOB FERROCLIMB_BENCHMARK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_
 add_library(ferroclimb_benchmarks STATIC ${FERROCLIMB_BENCHMARK_SOURCES})
 target_include_directories(ferroclimb_benchmarks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ferroclimb_benchmarks PUBLIC ferroclimb::core
-  PRIVATE ferroclimb::datasets ferroclimb::perception ferroclimb::mapping ferroclimb::sim ferroclimb::locomotion ferroclimb::closed_loop
+  PRIVATE ferroclimb::datasets ferroclimb::perception ferroclimb::mapping ferroclimb::foothold_planner ferroclimb::sim
+  ferroclimb::locomotion ferroclimb::closed_loop nlohmann_json::nlohmann_json
   Ceres::ceres   ferroclimb_third_party_pcl ferroclimb_third_party_octomap CLI11::CLI11)
 target_compile_definitions(ferroclimb_benchmarks PRIVATE FERROCLIMB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_compile_options(ferroclimb_benchmarks PRIVATE -Wall -Wextra -Wno-unused-parameter)
