@@ -146,7 +146,7 @@ void writePlan3dImage(const std::string& path, const SurfaceMap& map, const Plan
   view.f = 0.5 * height_px / std::tan(0.5 * kFov_rad);
   view.cx = 0.5 * draw_w;
   view.cy = 0.5 * height_px;
-  const Eigen::Vector3d light = (dir + 0.5 * world_up).normalized();
+  const Eigen::Vector3d light = (dir + 0.3 * world_up).normalized();  // from behind the viewer
 
   cv::Mat img(height_px, width_px, CV_8UC3, cv::Scalar(250, 250, 250));
   std::vector<Facet> facets;
@@ -169,7 +169,7 @@ void writePlan3dImage(const std::string& path, const SurfaceMap& map, const Plan
         if (n.dot(r) < 0) n = -n;
       }
       if (n.dot(view.eye - a) <= 0.0) continue;  // seen from behind
-      const double shade = 0.35 + 0.65 * std::abs(n.dot(light));
+      const double shade = 0.5 + 0.5 * std::abs(n.dot(light));
       const cv::Scalar base = materialColour(mesh->scene().solids[face.solid].material);
       pieces.clear();
       split(a, b, c, pieces);

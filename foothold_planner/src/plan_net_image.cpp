@@ -141,7 +141,9 @@ PlanNet::PlanNet(const SurfaceMap& map, const PlanRequest& request, const PlanRe
     }
   }
   // Adjacency of planes: some outlines within a few voxels and normals apart.
-  const double touch_m = 3.0 * res;
+  // Perceived maps leave a band of voxels on no plane along corners (segment borders): patches of
+  // two neighbours end several voxels apart.
+  const double touch_m = std::max(3.0 * res, 0.12);
   const double cos_corner = std::cos(kMinCornerAngleDeg * M_PI / 180.0);
   std::map<int, Eigen::Vector3d> normal;
   std::map<int, double> offset;

@@ -173,7 +173,30 @@ TEST(PlanNet, ConvexEdgeUnfoldsTheSideBeyondTheTop) {
 }
 
 TEST(PlanNet, CurvedSurfaceFallsBackToTheOrthographicView) {
-  const Scene tank = loadScene(FERROCLIMB_SOURCE_DIR "/datasets/scenes/tank.yaml");
+  // A small tank: a vertical steel cylinder of radius 1 m, the robot on its side.
+  const Scene tank = parseScene(R"(
+format: 1
+name: small_tank
+description: a vertical steel cylinder
+gravity: [0.0, 0.0, -9.81]
+solids:
+  - {name: tank, shape: cylinder, center: [0.0, 0.0, 1.0], radius: 1.0, length: 2.0, material: steel}
+stances:
+  start:
+    base_position: [-1.12, 0.0, 1.0]
+    base_rpy_deg: [0.0, -90.0, 0.0]
+    feet:
+      LF: [-0.951, 0.309, 1.31]
+      RF: [-0.951, -0.309, 1.31]
+      LH: [-0.951, 0.309, 0.69]
+      RH: [-0.951, -0.309, 0.69]
+goals:
+  up:
+    base_position: [-1.12, 0.0, 1.5]
+    base_normal: [-1.0, 0.0, 0.0]
+    tolerance_m: 0.1
+)",
+                                "small tank (test)");
   const SurfaceMap map = SurfaceMap::fromScene(SceneMesh(tank), robot().adhesion());
   const PlanRequest request = makePlanRequest(tank, map, robot());
   const PlanNet net(map, request, PlanResult{});

@@ -1,0 +1,61 @@
+// ferroclimb plan's pictures from the command line: the net (--image), the 3D view (--image-3d)
+// and one picture per step (--debug-dir, names that sort); bad picture destinations exit 2 with
+// one line naming them, before any planning.
+
+#include <nlohmann/json.hpp>
+
+#include "common/program_test.h"
+
+namespace ferroclimb::test {
+namespace {
+
+class PlanCli : public ProgramTest {};
+
+TEST_F(PlanCli, WritesTheNetThe3dViewAndOnePicturePerStep) {
+  const Result r = run("plan --scene wall --goal near --out " + path("plan.json") + " --image " +
+                       path("net.png") + " --image-3d " + path("view.png") + " --debug-dir " +
+                       path("debug/steps"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(pngSize(path("net.png")), std::make_pair(1400, 1000));
+  EXPECT_EQ(pngSize(path("view.png")), std::make_pair(1400, 1000));
+  const auto plan = nlohmann::json::parse(read(path("plan.json")));
+  const int steps = plan["metrics"]["steps"].get<int>();
+  ASSERT_GT(steps, 0);
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(path("debug/steps")))
+    names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  ASSERT_EQ(static_cast<int>(names.size()), steps);
+  for (int k = 0; k < steps; ++k) {
+    char want[32];
+    std::snprintf(want, sizeof want, "step_%03d.png", k);
+    EXPECT_EQ(names[k], want);
+    EXPECT_EQ(pngSize(path("debug/steps/") + want), std::make_pair(1400, 1000));
+  }
+  EXPECT_NE(r.err.find("step picture " + std::to_string(steps) + "/" + std::to_string(steps)),
+            std::string::npos)
+      << r.err;
+}
+
+TEST_F(PlanCli, DebugDirThatIsAFileIsBadInput) {
+  write(path("taken"), "a file");
+  expectBadInput(
+      "plan --scene wall --goal near --out " + path("plan.json") + " --debug-dir " + path("taken"),
+      path("taken"));
+  expectBadInput("plan --scene wall --goal near --out " + path("plan.json") + " --debug-dir " +
+                     path("taken/steps"),
+                 path("taken/steps"));
+  EXPECT_FALSE(fs::exists(path("plan.json")));  // refused before planning
+}
+
+TEST_F(PlanCli, PictureIntoAMissingFolderIsBadInput) {
+  expectBadInput("plan --scene wall --goal near --out " + path("plan.json") + " --image " +
+                     path("missing/net.png"),
+                 path("missing/net.png"));
+  expectBadInput("plan --scene wall --goal near --out " + path("plan.json") + " --image-3d " +
+                     path("missing/view.png"),
+                 path("missing/view.png"));
+}
+
+}  // namespace
+}  // namespace ferroclimb::test
