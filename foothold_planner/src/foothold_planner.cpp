@@ -13,6 +13,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <limits>
 #include <mutex>
 
 #include "ferroclimb/core/errors.h"
@@ -95,12 +97,16 @@ struct FootholdPlanner::Impl {
         world(r, m, config),
         nominal_feet_base(r.nominalFeet_base()) {}
 
-  std::optional<Eigen::Vector3d> normalField(const Eigen::Vector3d& p) const {
+  // n(p), and the distance from p to the nearest surface patch in `nearest_m` when given.
+  std::optional<Eigen::Vector3d> normalField(const Eigen::Vector3d& p,
+                                             double* nearest_m = nullptr) const {
     thread_local std::vector<PatchPoint> near;
     const double R = config.normal_blend_radius_m;
     patches.closestPoints(p, R, near);
     Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    if (nearest_m) *nearest_m = std::numeric_limits<double>::infinity();
     for (const PatchPoint& pp : near) {
+      if (nearest_m) *nearest_m = std::min(*nearest_m, pp.distance_m);
       const double w = (R - pp.distance_m) * (R - pp.distance_m);
       n += w * pp.patch->n_world;
     }
@@ -108,8 +114,9 @@ struct FootholdPlanner::Impl {
     return n.normalized();
   }
 
-  std::optional<Eigen::Isometry3d> bodyPose(const Eigen::Vector3d& p, double psi) const {
-    const auto n = normalField(p);
+  std::optional<Eigen::Isometry3d> bodyPose(const Eigen::Vector3d& p, double psi,
+                                            double* nearest_m = nullptr) const {
+    const auto n = normalField(p, nearest_m);
     if (!n) return std::nullopt;
     Eigen::Vector3d x0, t_y;
     referenceFrame(*n, x0, t_y);
@@ -122,44 +129,69 @@ struct FootholdPlanner::Impl {
     return T;
   }
 
-  // Does some surface point near the leg's nominal foot admit a foothold (IK, limits, tilt)?
+  // Does some surface point near the leg's nominal foot admit a foothold (IK, limits, tilt, leg
+  // segments free)? The patches are looked up from the base plane above the nominal foot (the
+  // nominal foot itself lies behind a surface the body is turning towards), the samples are the
+  // nominal foot's projection onto each patch and rings around it, nearest first.
   bool legCanStand(const Eigen::Isometry3d& T, Leg leg) const {
     thread_local std::vector<PatchPoint> near;
-    const Eigen::Vector3d f = T * nominal_feet_base[index(leg)];
+    thread_local std::vector<std::pair<double, Foothold>> samples;
+    const Eigen::Vector3d& nominal_base = nominal_feet_base[index(leg)];
+    const Eigen::Vector3d f = T * nominal_base;
+    const Eigen::Vector3d q = T * Eigen::Vector3d(nominal_base.x(), nominal_base.y(), 0.0);
     const double R = config.leg_search_radius_m;
-    patches.closestPoints(f, R + 0.12, near);
-    std::sort(near.begin(), near.end(),
-              [](const PatchPoint& a, const PatchPoint& b) { return a.distance_m < b.distance_m; });
-    int tried = 0;
+    patches.closestPoints(q, R + (q - f).norm() + 0.12, near);
+    samples.clear();
     for (const PatchPoint& pp : near) {
       if (pp.patch->quality < config.min_quality) continue;
       const IndexedPatch& patch = *pp.patch;
-      // The closest point, then a ring around the nominal foot's projection.
       const Eigen::Vector3d proj = f - (patch.n_world.dot(f) + patch.d) * patch.n_world;
-      std::array<Eigen::Vector3d, 9> samples;
-      int ns = 0;
-      samples[ns++] = pp.p_world;
-      for (int k = 0; k < 8; ++k) {
-        const double a = 2.0 * kPi * k / 8;
-        samples[ns++] =
-            proj + 0.5 * R * (std::cos(a) * patch.u_world + std::sin(a) * patch.v_world);
-      }
-      for (int k = 0; k < ns; ++k) {
-        if (k > 0 && !SurfacePatchIndex::contains(patch, samples[k])) continue;
-        if ((samples[k] - f).norm() > R + 0.12) continue;
-        if (++tried > config.leg_search_samples) return false;
+      auto add = [&](const Eigen::Vector3d& p) {
+        const double d = (p - f).norm();
+        if (d > R + 0.12) return;
         Foothold fh;
-        fh.p_world = samples[k];
+        fh.p_world = p;
         fh.n_world = patch.n_world;
-        if (world.legAt(T, leg, fh).ok) return true;
+        samples.emplace_back(d, fh);
+      };
+      add(pp.p_world);
+      for (int ring = 0; ring <= 3; ++ring) {
+        const double r = ring * R / 3.0;
+        const int n = ring == 0 ? 1 : 8;
+        for (int k = 0; k < n; ++k) {
+          const double a = 2.0 * kPi * (k + 0.5 * (ring % 2)) / n;
+          const Eigen::Vector3d p =
+              proj + r * (std::cos(a) * patch.u_world + std::sin(a) * patch.v_world);
+          if (SurfacePatchIndex::contains(patch, p)) add(p);
+        }
       }
+    }
+    std::sort(samples.begin(), samples.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    int tried = 0;
+    for (const auto& [d, fh] : samples) {
+      if (++tried > config.leg_search_samples) return false;
+      if (world.legAt(T, leg, fh).ok) return true;
     }
     return false;
   }
 
+  // Empty when the body state is valid, otherwise why not.
+  std::string bodyStateProblem(const Eigen::Vector3d& p, double psi) const {
+    double nearest_m = 0.0;
+    const auto T = bodyPose(p, psi, &nearest_m);
+    if (!T) return "no surface within the normal blend radius";
+    if (nearest_m > config.max_body_height_m) return "too far from the nearest surface";
+    if (!world.bodyFree(*T)) return "body collides";
+    for (Leg leg : kAllLegs) {
+      if (!legCanStand(*T, leg)) return "leg " + toString(leg) + " finds no foothold";
+    }
+    return {};
+  }
   bool bodyStateValid(const Eigen::Vector3d& p, double psi) const {
-    const auto T = bodyPose(p, psi);
-    if (!T) return false;
+    double nearest_m = 0.0;
+    const auto T = bodyPose(p, psi, &nearest_m);
+    if (!T || nearest_m > config.max_body_height_m) return false;
     if (!world.bodyFree(*T)) return false;
     for (Leg leg : kAllLegs) {
       if (!legCanStand(*T, leg)) return false;
@@ -178,6 +210,10 @@ const FootholdPlannerConfig& FootholdPlanner::config() const { return impl_->con
 std::optional<Eigen::Isometry3d> FootholdPlanner::bodyPose(const Eigen::Vector3d& p_world,
                                                            double psi) const {
   return impl_->bodyPose(p_world, psi);
+}
+
+std::string FootholdPlanner::bodyStateProblem(const Eigen::Vector3d& p_world, double psi) const {
+  return impl_->bodyStateProblem(p_world, psi);
 }
 
 double FootholdPlanner::heading(const Eigen::Matrix3d& R_world_base) {
@@ -343,7 +379,12 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     });
     const auto si = ss.getSpaceInformation();
     si->setStateValidityCheckingResolution(cfg.validity_resolution_m / space->getMaximumExtent());
-    ss.setPlanner(makePlanner(cfg.planner, si, cfg.ompl_range_m));
+    const std::shared_ptr<ob::Planner> planner = makePlanner(cfg.planner, si, cfg.ompl_range_m);
+    ss.setPlanner(planner);
+    // Optimising planners report their best cost as a progress property (inf before a solution);
+    // they hand a path to the problem definition only when they stop.
+    const auto properties = planner->getPlannerProgressProperties();
+    const auto best_cost = properties.find("best cost DOUBLE");
     ob::ScopedState<ob::RealVectorStateSpace> s0(space);
     s0[0] = p_start.x();
     s0[1] = p_start.y();
@@ -366,7 +407,23 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     }
     ss.setGoal(goal);
     const auto tb = Clock::now();
-    ss.solve(std::min(left, cfg.body_path_time_s));
+    {
+      // Optimising planners stop body_path_refine_s after their first exact solution (the crawl
+      // needs a path near the surfaces, not the shortest one; their whole time made the path
+      // depend on the machine's load).
+      const double limit_s = std::min(left, cfg.body_path_time_s);
+      const ob::ProblemDefinitionPtr pdef = ss.getProblemDefinition();
+      std::optional<Clock::time_point> first_solution;
+      ss.solve(ob::PlannerTerminationCondition([&] {
+        if (secondsSince(tb) >= limit_s) return true;
+        const bool solved = best_cost != properties.end()
+                                ? std::isfinite(std::strtod(best_cost->second().c_str(), nullptr))
+                                : pdef->hasExactSolution();
+        if (!solved) return false;
+        if (!first_solution) first_solution = Clock::now();
+        return secondsSince(*first_solution) >= cfg.body_path_refine_s;
+      }));
+    }
     result.body_path_time_s += secondsSince(tb);
     ++result.body_paths;
     if (!ss.haveExactSolutionPath()) {
@@ -401,6 +458,12 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     result.body_path_world = poses;
     planner_detail::CrawlOutcome crawl = planner_detail::crawlAlongPath(
         im.world, im.stability, start, poses, request.gravity_world, cfg, t0, result.rejected);
+    result.search += crawl.stats;
+    if (cfg.trace) {
+      result.trace.push_back("body path " + std::to_string(result.body_paths) + ": " +
+                             std::to_string(poses.size()) + " poses");
+      result.trace.insert(result.trace.end(), crawl.trace.begin(), crawl.trace.end());
+    }
     if (crawl.ok) {
       result.plan = std::move(crawl.plan);
       result.plan.body_path_world = poses;

@@ -21,6 +21,24 @@ MapWorld::MapWorld(const RobotModel& robot, const SurfaceMap& map,
 
 LegEvaluation MapWorld::legAt(const Eigen::Isometry3d& T, Leg leg, const Foothold& f,
                               const Eigen::Vector3d* q_prev) const {
+  LegEvaluation ev = legKinematics(T, leg, f, q_prev);
+  if (ev.ok && !legFree(T, leg, ev.q)) {
+    ev.ok = false;
+    ev.reason = RejectReason::kCollision;
+  }
+  return ev;
+}
+
+bool MapWorld::legFree(const Eigen::Isometry3d& T, Leg leg, const Eigen::Vector3d& q) const {
+  const LegKinematics& kin = robot_.leg(leg);
+  const Eigen::Vector3d hip = T * kin.hipPitch_base(q);
+  const Eigen::Vector3d knee = T * kin.knee_base(q);
+  const Eigen::Vector3d ankle = T * kin.ankle_base(q);
+  return map_.segmentFree(hip, knee) && map_.segmentFree(knee, ankle);
+}
+
+LegEvaluation MapWorld::legKinematics(const Eigen::Isometry3d& T, Leg leg, const Foothold& f,
+                                      const Eigen::Vector3d* q_prev) const {
   LegEvaluation ev;
   const LegKinematics& kin = robot_.leg(leg);
   const Eigen::Matrix3d Rt = T.linear().transpose();
@@ -79,13 +97,6 @@ LegEvaluation MapWorld::legAt(const Eigen::Isometry3d& T, Leg leg, const Foothol
   }
   ev.q = *chosen;
   ev.tilt_margin_rad = limit - tilt;
-  const Eigen::Vector3d hip = T * kin.hipPitch_base(ev.q);
-  const Eigen::Vector3d knee = T * kin.knee_base(ev.q);
-  const Eigen::Vector3d ankle = T * kin.ankle_base(ev.q);
-  if (!map_.segmentFree(hip, knee) || !map_.segmentFree(knee, ankle)) {
-    ev.reason = RejectReason::kCollision;
-    return ev;
-  }
   ev.ok = true;
   return ev;
 }
@@ -200,229 +211,6 @@ std::optional<RejectReason> MapWorld::swingProblem(const Eigen::Isometry3d& T, L
     }
   }
   return std::nullopt;
-}
-
-namespace {
-
-// Crawl order: a hind leg, then the front leg on its side, then the other side.
-constexpr std::array<Leg, kNumLegs> kCrawlOrder = {Leg::kLH, Leg::kLF, Leg::kRH, Leg::kRF};
-
-}  // namespace
-
-CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker& stability,
-                            const PlanStance& start, const std::vector<Eigen::Isometry3d>& poses,
-                            const Eigen::Vector3d& g, const FootholdPlannerConfig& cfg,
-                            std::chrono::steady_clock::time_point t0,
-                            std::vector<RejectedFoothold>& rejected) {
-  CrawlOutcome out;
-  if (poses.empty()) {
-    out.reason = "empty body path";
-    return out;
-  }
-  const RobotModel& robot = world.robot();
-  const auto nominal = robot.nominalFeet_base();
-  // Arc length along the path (position, plus heading turns at heading_radius_m per radian).
-  std::vector<double> arc(poses.size(), 0.0);
-  for (size_t i = 1; i < poses.size(); ++i) {
-    arc[i] = arc[i - 1] + (poses[i].translation() - poses[i - 1].translation()).norm() +
-             cfg.heading_radius_m * rotationAngle(poses[i - 1], poses[i]);
-  }
-  const int last = static_cast<int>(poses.size()) - 1;
-  auto indexAt = [&](double s) {
-    return static_cast<int>(std::lower_bound(arc.begin(), arc.end(), s) - arc.begin());
-  };
-  out.plan.stances.push_back(start);
-  out.plan.swing_clearance_m = cfg.swing_clearance_m;
-  const std::array<bool, kNumLegs> all = {true, true, true, true};
-  std::vector<SurfaceVoxel> voxels;
-  auto elapsed = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
-  int expansions = 0;
-  int best_steps = 0;
-  double best_progress = 0.0;
-  std::string last_failure = "no leg can step";
-  FootholdPlan best_partial = out.plan;
-
-  // Depth-first search over steps: at each stance the legs in crawl order (from `next`), for each
-  // its best few footholds; the first sequence that reaches the end of the path wins. Bounded by
-  // max_search_expansions and the time budget.
-  std::function<bool(const PlanStance&, int, int)> search = [&](const PlanStance& cur, int s,
-                                                                int next) -> bool {
-    const int step = static_cast<int>(out.plan.steps.size());
-    if (arc[s] > best_progress || (arc[s] == best_progress && step > best_steps)) {
-      best_progress = arc[s];
-      best_steps = step;
-      best_partial = out.plan;
-    }
-    if (elapsed() > cfg.time_budget_s) {
-      out.out_of_time = true;
-      return false;
-    }
-    if (step >= cfg.max_steps || ++expansions > cfg.max_search_expansions) return false;
-    // Done when the body can shift to the end of the path with the feet where they are.
-    if (arc[last] - arc[s] <= cfg.stride_m) {
-      const StanceEvaluation fin =
-          world.evaluateShift(cur.T_world_base, poses[last], cur, g, stability);
-      if (fin.ok) {
-        out.plan.T_world_base_final = poses[last];
-        return true;
-      }
-    }
-    for (int t = 0; t < kNumLegs; ++t) {
-      const Leg leg = kCrawlOrder[(next + t) % kNumLegs];
-      const int li = index(leg);
-      std::array<bool, kNumLegs> support = all;
-      support[li] = false;
-      // 1. Shift the body as far as the feet allow, keeping three feet enough for the swing.
-      const int j_max = std::min(last, indexAt(arc[s] + cfg.max_shift_per_step_m));
-      int j_best = -1;
-      StanceEvaluation shift_ev, swing_ev;
-      for (int j = j_max; j >= s; j -= 1) {
-        const StanceEvaluation sh =
-            world.evaluateShift(cur.T_world_base, poses[j], cur, g, stability);
-        if (!sh.ok) continue;
-        PlanStance three = cur;
-        three.T_world_base = poses[j];
-        three.q = sh.q;
-        const StanceEvaluation sw =
-            world.evaluateStance(three, support, g, stability, kAllContinuous);
-        if (!sw.ok) continue;
-        j_best = j;
-        shift_ev = sh;
-        swing_ev = sw;
-        break;
-      }
-      if (j_best < 0) {
-        last_failure = "leg " + toString(leg) + ": no body shift leaves three feet holding";
-        continue;
-      }
-      const Eigen::Isometry3d& T = poses[j_best];
-      // 2. Where the leg should land: nearest to its nominal foot landing_lookahead_m further
-      //    along the path, among the footholds reachable now that have a longer life than the
-      //    current one (how far the body can go on along the path with the foot still reachable).
-      const int k = std::min(last, indexAt(arc[j_best] + cfg.landing_lookahead_m));
-      const Eigen::Vector3d target = poses[k] * nominal[li];
-      auto life = [&](const Foothold& f) {
-        double l = 0.0;
-        for (int idx = j_best + 1; idx <= last && arc[idx] - arc[j_best] <= cfg.stride_m; ++idx) {
-          if (!world.legReachable(poses[idx], leg, f)) break;
-          l = arc[idx] - arc[j_best];
-        }
-        if (j_best == last || (l > 0 && arc[last] - arc[j_best] <= l + 1e-9)) l = cfg.stride_m;
-        return l;
-      };
-      const double life_cur = life(cur.feet[li]);
-      const Eigen::Vector3d half = Eigen::Vector3d::Constant(cfg.candidate_radius_m);
-      world.map().surfaceVoxels(Eigen::AlignedBox3d(target - half, target + half), voxels);
-      int recorded = 0;
-      auto reject = [&](const Eigen::Vector3d& p, RejectReason r) {
-        if (recorded++ < 300 && rejected.size() < 200000) rejected.push_back({leg, step, p, r});
-      };
-      struct Scored {
-        double score;
-        Foothold f;
-        Eigen::Vector3d q;
-      };
-      std::vector<Scored> scored;
-      const Eigen::Vector3d y_body = T.linear().col(1);
-      const Eigen::Vector3d nominal_now = T * nominal[li];
-      for (const SurfaceVoxel& v : voxels) {
-        if (!v.hasNormal()) continue;
-        const Eigen::Vector3d& p = v.surface_point_world;
-        if (v.n_world.dot(T.translation() - p) <= 0.0) continue;  // faces away from the body
-        if ((p - cur.feet[li].p_world).norm() < cfg.min_step_m) continue;
-        if (v.quality < cfg.min_quality) {
-          reject(p, RejectReason::kNonSteel);
-          continue;
-        }
-        Foothold f;
-        f.p_world = p;
-        f.n_world = v.n_world;
-        f.surface_id = world.map().resolvePlaneId(v.plane_id);
-        f.quality = v.quality;
-        const LegEvaluation le = world.legAt(T, leg, f);
-        if (!le.ok) {
-          reject(p, le.reason);
-          continue;
-        }
-        const double l = life(f);
-        if (l < life_cur + cfg.min_step_m) continue;  // no progress
-        const double lateral = std::abs(y_body.dot(p - nominal_now));
-        scored.push_back(
-            {-(p - target).norm() - 0.5 * lateral + 0.05 * le.tilt_margin_rad, f, le.q});
-      }
-      std::sort(scored.begin(), scored.end(),
-                [](const Scored& a, const Scored& b) { return a.score > b.score; });
-      int tried = 0;
-      std::vector<Foothold> taken;
-      for (const Scored& c : scored) {
-        if (tried >= cfg.search_branching) break;
-        const Foothold& f = c.f;
-        const Eigen::Vector3d& p = f.p_world;
-        // Alternatives should differ: skip footholds next to one already tried.
-        bool near_taken = false;
-        for (const Foothold& o : taken) near_taken |= (o.p_world - p).norm() < 0.06;
-        if (near_taken) continue;
-        if (const auto problem = world.swingProblem(T, leg, cur.feet[li], f)) {
-          reject(p, *problem);
-          continue;
-        }
-        PlanStance after = cur;
-        after.T_world_base = T;
-        after.feet[li] = f;
-        after.q = swing_ev.q;
-        after.q[li] = c.q;
-        std::array<bool, kNumLegs> continuous = kAllContinuous;
-        continuous[li] = false;  // the swing leg lands on whichever branch fits
-        const StanceEvaluation st = world.evaluateStance(after, all, g, stability, continuous);
-        if (!st.ok) {
-          reject(p, st.failure);
-          continue;
-        }
-        ++tried;
-        taken.push_back(f);
-        PlanStep ps;
-        ps.leg = leg;
-        ps.from = cur.feet[li];
-        ps.to = f;
-        ps.T_world_base = T;
-        ps.stability_margin =
-            std::min({shift_ev.stability_margin, swing_ev.stability_margin, st.stability_margin});
-        ps.adhesion_margin =
-            std::min({shift_ev.adhesion_margin, swing_ev.adhesion_margin, st.adhesion_margin});
-        ps.tilt_margin_rad = std::min({shift_ev.tilt_margin_rad, st.tilt_margin_rad});
-        after.q = st.q;
-        out.plan.steps.push_back(ps);
-        out.plan.stances.push_back(after);
-        const int after_next =
-            (static_cast<int>(std::find(kCrawlOrder.begin(), kCrawlOrder.end(), leg) -
-                              kCrawlOrder.begin()) +
-             1) %
-            kNumLegs;
-        if (search(after, j_best, after_next)) return true;
-        out.plan.steps.pop_back();
-        out.plan.stances.pop_back();
-        if (out.out_of_time || expansions > cfg.max_search_expansions) return false;
-      }
-      if (tried == 0) last_failure = "leg " + toString(leg) + ": no foothold that makes progress";
-    }
-    return false;
-  };
-  if (search(start, 0, 0)) {
-    out.ok = true;
-    return out;
-  }
-  out.plan = best_partial;
-  const int pct = static_cast<int>(100.0 * best_progress / std::max(1e-9, arc[last]));
-  if (out.out_of_time) {
-    out.reason = "time budget spent; got " + std::to_string(pct) + " % along the body path";
-  } else {
-    out.reason = "no step sequence found (" + std::to_string(expansions) +
-                 " stances expanded); got " + std::to_string(best_steps) + " steps, " +
-                 std::to_string(pct) + " % along the body path (last: " + last_failure + ")";
-  }
-  return out;
 }
 
 }  // namespace ferroclimb::planner_detail

@@ -1,6 +1,7 @@
 #pragma once
 // The planner's checks of legs, stances, body shifts and swings against the SurfaceMap, and the
-// greedy crawl along a body path that uses them (see foothold_planner.h, step 2).
+// foothold search along a body path that uses them (see foothold_planner.h, step 2; the search
+// is in foothold_search.cpp).
 
 #include <chrono>
 #include <string>
@@ -39,6 +40,11 @@ class MapWorld {
   /// max_joint_jump_rad.
   LegEvaluation legAt(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f,
                       const Eigen::Vector3d* q_prev = nullptr) const;
+  /// legAt() without the collision test of the leg segments.
+  LegEvaluation legKinematics(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f,
+                              const Eigen::Vector3d* q_prev = nullptr) const;
+  /// Leg segments (hip pitch - knee - ankle) at joint angles q free in the map.
+  bool legFree(const Eigen::Isometry3d& T_world_base, Leg leg, const Eigen::Vector3d& q) const;
   /// IK and tilt only (no collision): for looking ahead along the path.
   bool legReachable(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f) const;
   bool bodyFree(const Eigen::Isometry3d& T_world_base) const;
@@ -71,6 +77,8 @@ struct CrawlOutcome {
   bool out_of_time = false;
   std::string reason;
   FootholdPlan plan;
+  FootholdSearchStats stats;
+  std::vector<std::string> trace;  ///< with FootholdPlannerConfig::trace
 };
 
 CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker& stability,

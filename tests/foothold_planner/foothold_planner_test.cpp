@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <iostream>
 #include <memory>
 
@@ -64,13 +65,40 @@ int feetOnNormal(const PlanStance& s, const Eigen::Vector3d& n) {
   return count;
 }
 
+// Steps of a corner transition: from the first foot that lands off the start surface (normal
+// n_from) to the step after which no foot is left on it; -1 when the plan never leaves it.
+int transitionSteps(const FootholdPlan& p, const Eigen::Vector3d& n_from) {
+  std::array<bool, kNumLegs> on_start{};
+  for (int i = 0; i < kNumLegs; ++i)
+    on_start[i] = p.stances.front().feet[i].n_world.dot(n_from) > 0.99;
+  int first = -1;
+  for (size_t k = 0; k < p.steps.size(); ++k) {
+    on_start[index(p.steps[k].leg)] = p.steps[k].to.n_world.dot(n_from) > 0.99;
+    if (first < 0 && !on_start[index(p.steps[k].leg)]) first = static_cast<int>(k);
+    if (first >= 0 && std::none_of(on_start.begin(), on_start.end(), [](bool b) { return b; }))
+      return static_cast<int>(k) - first + 1;
+  }
+  return -1;
+}
+
 TEST(FootholdPlanner, FindsACheckedPlanOnFlatGround) {
   const Outcome o = planAndCheck("flat_ground", "near");
   ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
   EXPECT_TRUE(o.check.ok) << o.check.summary();
   EXPECT_GE(o.result.plan.minStabilityMargin(), 0.0);
-  // 2 m at no more than a body shift of 9 cm per step and no fewer than ~8 steps per metre.
-  EXPECT_GE(o.result.plan.steps.size(), 2.0 / 0.09 - 4);
+  // No body shift goes further than max_shift_per_step_m (its arc along the path), so 2 m take
+  // at least 2 / max_shift steps; every leg has to step.
+  const FootholdPlan& p = o.result.plan;
+  const double max_shift_m = FootholdPlannerConfig{}.max_shift_per_step_m;
+  EXPECT_GE(p.steps.size(), 2.0 / max_shift_m);
+  std::array<int, kNumLegs> steps_per_leg{};
+  for (size_t k = 0; k < p.steps.size(); ++k) {
+    ++steps_per_leg[index(p.steps[k].leg)];
+    const double shift_m =
+        (p.steps[k].T_world_base.translation() - p.stances[k].T_world_base.translation()).norm();
+    EXPECT_LE(shift_m, max_shift_m + 1e-6) << "step " << k;
+  }
+  for (int n : steps_per_leg) EXPECT_GE(n, 2);
 }
 
 TEST(FootholdPlanner, FindsACheckedPlanUpAWall) {
@@ -98,6 +126,43 @@ TEST(FootholdPlanner, ClimbsFromTheWallOntoTheCeilingWithACheckedPlan) {
   const FootholdPlan& p = o.result.plan;
   EXPECT_EQ(feetOnNormal(p.stances.front(), {-1, 0, 0}), 4);
   EXPECT_EQ(feetOnNormal(p.stances.back(), {0, 0, -1}), 4);
+  const int transition = transitionSteps(p, {-1, 0, 0});
+  EXPECT_GE(transition, 4);
+  EXPECT_LE(transition, 8);
+}
+
+TEST(FootholdPlanner, TracesTheFootholdSearchOnlyWhenAsked) {
+  FootholdPlannerConfig config;
+  const Outcome quiet = planAndCheck("wall", "near", config);
+  ASSERT_EQ(quiet.result.status, PlanStatus::kFound);
+  EXPECT_TRUE(quiet.result.trace.empty());
+  EXPECT_GE(quiet.result.search.expansions, static_cast<int>(quiet.result.plan.steps.size()));
+  EXPECT_GT(quiet.result.search.candidates, 0);
+  config.trace = true;
+  const Outcome traced = planAndCheck("wall", "near", config);
+  ASSERT_EQ(traced.result.status, PlanStatus::kFound);
+  // One line per body path, per stance expanded, and per step taken at least.
+  const auto count = [&](const std::string& prefix) {
+    return std::count_if(traced.result.trace.begin(), traced.result.trace.end(),
+                         [&](const std::string& l) { return l.rfind(prefix, 0) == 0; });
+  };
+  EXPECT_GE(count("body path"), 1);
+  EXPECT_LE(count("body path"), traced.result.body_paths);
+  EXPECT_EQ(count("stance "), traced.result.search.expansions);
+  EXPECT_GE(count("  step "), static_cast<long>(traced.result.plan.steps.size()));
+}
+
+TEST(FootholdPlanner, ExplainsWhyABodyStateIsInvalid) {
+  const World& w = world("wall");
+  FootholdPlanner planner(robot(), *w.map);
+  const PlanRequest request = makePlanRequest(w.scene, *w.map, robot(), "", "near");
+  const Eigen::Vector3d p = request.start.T_world_base.translation();
+  const double psi = FootholdPlanner::heading(request.start.T_world_base.linear());
+  EXPECT_EQ(planner.bodyStateProblem(p, psi), "");
+  // Into the wall: the body box collides; far from it: too high for the legs.
+  EXPECT_EQ(planner.bodyStateProblem(p + Eigen::Vector3d(0.1, 0, 0), psi), "body collides");
+  EXPECT_EQ(planner.bodyStateProblem(p + Eigen::Vector3d(-0.25, 0, 0), psi),
+            "too far from the nearest surface");
 }
 
 // The other concave 90° corners, from the same planner: (scene, normal of the start surface, normal
@@ -114,6 +179,11 @@ TEST_P(ConcaveCorner, IsCrossedWithACheckedPlanThatEndsWithAllFeetOnTheNewSurfac
   EXPECT_TRUE(o.check.ok) << o.check.summary();
   EXPECT_EQ(feetOnNormal(o.result.plan.stances.front(), n_from), 4);
   EXPECT_EQ(feetOnNormal(o.result.plan.stances.back(), n_to), 4);
+  // Feet land where they can stay longest and the leg that must move steps first: 4 to 8 steps
+  // from the first foot on the new surface to the last (the depth-first crawl needed 8 to 16).
+  const int transition = transitionSteps(o.result.plan, n_from);
+  EXPECT_GE(transition, 4);
+  EXPECT_LE(transition, 8);
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -36,6 +36,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -52,7 +53,9 @@ struct FootholdPlannerConfig {
   /// rrtconnect | rrtstar | prmstar | bitstar
   std::string planner = "bitstar";
   double time_budget_s = 10.0;    ///< whole plan: body paths and footholds
-  double body_path_time_s = 0.5;  ///< per body path attempt (optimising planners use it all)
+  double body_path_time_s = 0.5;  ///< per body path attempt, at most
+  /// Optimising planners (RRT*, PRM*, BIT*) refine this long after their first exact solution.
+  double body_path_refine_s = 0.1;
   int max_body_paths = 8;
   unsigned int seed = 1;          ///< OMPL's random seed (plans are reproducible)
   double heading_radius_m = 0.3;  ///< metres per radian of heading in the state metric
@@ -60,17 +63,23 @@ struct FootholdPlannerConfig {
   double heading_window_rad = 0.6;
   double normal_blend_radius_m = 0.45;
   double body_clearance_m = 0.01;
+  /// Body path states keep the base within this distance of the nearest surface patch: a path
+  /// that cuts a concave corner far from both surfaces leaves the feet at the edge of their reach
+  /// and turns the body normal abruptly where the two surfaces' weights cross.
+  double max_body_height_m = 0.3;
   double ompl_range_m = 0.25;
   double validity_resolution_m = 0.02;
   double leg_search_radius_m = 0.16;  ///< around the nominal foot, for the body path's validity
-  int leg_search_samples = 24;
+  int leg_search_samples = 40;
   // Footholds.
   double path_step_m = 0.02;
-  double stride_m = 0.32;  ///< longest foot life looked for (how far ahead the crawl looks)
+  double stride_m = 0.55;  ///< longest foot life looked for (how far ahead the crawl looks)
   /// Feet land nearest to their nominal place this far further along the path.
   double landing_lookahead_m = 0.12;
-  /// The body moves at most this far along the path before a step (a quarter stride: crawl).
-  double max_shift_per_step_m = 0.09;
+  /// The body moves at most this far along the path before a step.
+  double max_shift_per_step_m = 0.2;
+  /// Before a step the body stops this much short of where a foot would leave its reach.
+  double foot_life_reserve_m = 0.02;
   double candidate_radius_m = 0.25;
   double min_step_m = 0.03;
   double swing_clearance_m = 0.05;
@@ -88,6 +97,8 @@ struct FootholdPlannerConfig {
   /// enough to plan on.
   double min_stability_margin = 0.05;
   StaticStabilityConfig stability;
+  /// Record the foothold search stance by stance in PlanResult::trace (for diagnosis).
+  bool trace = false;
 };
 
 /// What a planner failed on, for pictures and messages.
@@ -112,6 +123,26 @@ struct PlanRequest {
   Eigen::Vector3d gravity_world = Eigen::Vector3d(0, 0, -9.81);
 };
 
+/// What the foothold search did, summed over the body paths tried.
+struct FootholdSearchStats {
+  int expansions = 0;          ///< stances expanded
+  int backtracks = 0;          ///< stances left with no leg able to step on
+  int shift_checks = 0;        ///< body shifts evaluated
+  int candidates = 0;          ///< footholds tested for reachability
+  int candidates_checked = 0;  ///< footholds tested for collision, swing and stance
+  double time_s = 0.0;         ///< wall-clock time in the foothold search
+
+  FootholdSearchStats& operator+=(const FootholdSearchStats& o) {
+    expansions += o.expansions;
+    backtracks += o.backtracks;
+    shift_checks += o.shift_checks;
+    candidates += o.candidates;
+    candidates_checked += o.candidates_checked;
+    time_s += o.time_s;
+    return *this;
+  }
+};
+
 struct PlanResult {
   PlanStatus status = PlanStatus::kNoPath;
   std::string message;  ///< why, when not found
@@ -120,6 +151,10 @@ struct PlanResult {
   double body_path_time_s = 0.0;
   int body_paths = 0;  ///< body paths planned
   std::vector<RejectedFoothold> rejected;
+  FootholdSearchStats search;
+  /// With FootholdPlannerConfig::trace: per body path and stance, the feet's lives, the body
+  /// shift, the candidates and the step taken or why none was.
+  std::vector<std::string> trace;
   /// The last body path tried (also when the crawl along it failed).
   std::vector<Eigen::Isometry3d> body_path_world;
 };
@@ -138,6 +173,8 @@ class FootholdPlanner {
   /// the reference x0 = t_y × n, where t_y is the world y axis (x if n is within 25° of ±y)
   /// projected onto the tangent plane. nullopt where no surface lies within the blend radius.
   std::optional<Eigen::Isometry3d> bodyPose(const Eigen::Vector3d& p_world, double psi) const;
+  /// Why the body path state (p, ψ) is not valid (see step 1 above); empty when it is.
+  std::string bodyStateProblem(const Eigen::Vector3d& p_world, double psi) const;
   /// Heading ψ of a body orientation (inverse of bodyPose() for its z axis).
   static double heading(const Eigen::Matrix3d& R_world_base);
 

@@ -1,0 +1,425 @@
+// The foothold search along a body path (foothold_planner.h, step 2): a depth-first search over
+// crawl steps in which the leg that must move soonest steps, the body first shifts as far as the
+// four feet allow, and the foot lands where it can stay longest.
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "planner_checks.h"
+
+namespace ferroclimb::planner_detail {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr std::array<bool, kNumLegs> kAllContinuous = {true, true, true, true};
+constexpr std::array<bool, kNumLegs> kAllSupport = {true, true, true, true};
+// Ties in need are broken in crawl order: a hind leg, then the front leg on its side, then the
+// other side.
+constexpr std::array<Leg, kNumLegs> kCrawlOrder = {Leg::kLH, Leg::kLF, Leg::kRH, Leg::kRF};
+
+int crawlPosition(Leg leg) {
+  return static_cast<int>(std::find(kCrawlOrder.begin(), kCrawlOrder.end(), leg) -
+                          kCrawlOrder.begin());
+}
+
+double rotationAngle(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+}
+
+std::string format3(const Eigen::Vector3d& v) {
+  std::ostringstream o;
+  o.precision(3);
+  o << std::fixed << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return o.str();
+}
+
+// How long a foot can stay: the arc length the body can advance along the path from a pose with
+// the foot reachable at every pose on the way.
+struct Life {
+  double arc_m = 0.0;
+  bool to_end = false;  ///< reachable up to the end of the path
+};
+
+class CrawlSearch {
+ public:
+  CrawlSearch(const MapWorld& world, const StaticStabilityChecker& stability,
+              const std::vector<Eigen::Isometry3d>& poses, const Eigen::Vector3d& g,
+              const FootholdPlannerConfig& cfg, std::chrono::steady_clock::time_point t0,
+              std::vector<RejectedFoothold>& rejected)
+      : world_(world),
+        stability_(stability),
+        poses_(poses),
+        g_(g),
+        cfg_(cfg),
+        t0_(t0),
+        rejected_(rejected),
+        nominal_(world.robot().nominalFeet_base()),
+        last_(static_cast<int>(poses.size()) - 1),
+        cos_end_(std::cos(2.0 * cfg.goal_normal_tolerance_deg * kPi / 180.0)),
+        arc_(poses.size(), 0.0) {
+    for (size_t i = 1; i < poses.size(); ++i) {
+      arc_[i] = arc_[i - 1] + (poses[i].translation() - poses[i - 1].translation()).norm() +
+                cfg.heading_radius_m * rotationAngle(poses[i - 1], poses[i]);
+    }
+  }
+
+  CrawlOutcome run(const PlanStance& start) {
+    const auto tc = std::chrono::steady_clock::now();
+    out_.plan.stances.push_back(start);
+    out_.plan.swing_clearance_m = cfg_.swing_clearance_m;
+    best_partial_ = out_.plan;
+    const bool found = search(start, 0, -1);
+    out_.stats.time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
+    if (found) {
+      out_.ok = true;
+      return std::move(out_);
+    }
+    out_.plan = best_partial_;
+    const int pct = static_cast<int>(100.0 * best_progress_ / std::max(1e-9, arc_[last_]));
+    if (out_.out_of_time) {
+      out_.reason = "time budget spent; got " + std::to_string(pct) + " % along the body path";
+    } else {
+      out_.reason = "no step sequence found (" + std::to_string(out_.stats.expansions) +
+                    " stances expanded); got " + std::to_string(best_steps_) + " steps, " +
+                    std::to_string(pct) + " % along the body path (last: " + last_failure_ + ")";
+    }
+    return std::move(out_);
+  }
+
+ private:
+  double elapsed() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  }
+  int indexAt(double s) const {
+    return std::min(last_,
+                    static_cast<int>(std::lower_bound(arc_.begin(), arc_.end(), s) - arc_.begin()));
+  }
+  int indexAtMost(double s) const {
+    return std::max(
+        0, static_cast<int>(std::upper_bound(arc_.begin(), arc_.end(), s) - arc_.begin()) - 1);
+  }
+  void trace(const std::string& line) {
+    if (cfg_.trace) out_.trace.push_back(line);
+  }
+
+  // The life of foot f of `leg` from pose index j, looked at up to stride_m (IK, limits and tilt
+  // at every pose; a foot reachable to the end of the path never has to move again).
+  Life life(int j, Leg leg, const Foothold& f) const {
+    Life l;
+    int idx = j + 1;
+    for (; idx <= last_ && arc_[idx] - arc_[j] <= cfg_.stride_m; ++idx) {
+      if (!world_.legReachable(poses_[idx], leg, f)) break;
+      l.arc_m = arc_[idx] - arc_[j];
+    }
+    l.to_end = idx > last_ && endsOnGoalSurface(f);
+    return l;
+  }
+  // The plan ends with every foot on the goal's surface: its normal within twice the goal
+  // tolerance of the last body pose's normal (a foot left on the wall below a ceiling goal must
+  // still move).
+  bool endsOnGoalSurface(const Foothold& f) const {
+    return f.n_world.dot(poses_[last_].linear().col(2)) >= cos_end_;
+  }
+  // Lives compared as one number: reaching the end of the path beats any stride.
+  double lifeValue(const Life& l) const { return l.to_end ? cfg_.stride_m + 0.1 : l.arc_m; }
+
+  void reject(Leg leg, int step, const Eigen::Vector3d& p, RejectReason r) {
+    if (recorded_++ < 300 && rejected_.size() < 200000) rejected_.push_back({leg, step, p, r});
+  }
+
+  bool search(const PlanStance& cur, int s, int last_leg) {
+    const int step = static_cast<int>(out_.plan.steps.size());
+    if (arc_[s] > best_progress_ || (arc_[s] == best_progress_ && step > best_steps_)) {
+      best_progress_ = arc_[s];
+      best_steps_ = step;
+      best_partial_ = out_.plan;
+    }
+    if (elapsed() > cfg_.time_budget_s) {
+      out_.out_of_time = true;
+      return false;
+    }
+    if (step >= cfg_.max_steps || ++out_.stats.expansions > cfg_.max_search_expansions)
+      return false;
+    // Done when the body can shift to the end of the path with the feet where they are.
+    const bool feet_on_goal_surface = std::all_of(
+        cur.feet.begin(), cur.feet.end(), [&](const Foothold& f) { return endsOnGoalSurface(f); });
+    if (feet_on_goal_surface && arc_[last_] - arc_[s] <= cfg_.stride_m) {
+      const StanceEvaluation fin =
+          world_.evaluateShift(cur.T_world_base, poses_[last_], cur, g_, stability_);
+      if (fin.ok) {
+        out_.plan.T_world_base_final = poses_[last_];
+        trace("stance " + std::to_string(step) + ": the body shifts to the end of the path");
+        return true;
+      }
+    }
+    // Need: the leg whose foot can stay least long moves first (ties in crawl order after the
+    // leg that moved last).
+    std::array<Life, kNumLegs> lives;
+    double min_life = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < kNumLegs; ++i) {
+      lives[i] = life(s, kAllLegs[i], cur.feet[i]);
+      min_life = std::min(
+          min_life, lives[i].to_end ? std::numeric_limits<double>::infinity() : lives[i].arc_m);
+    }
+    std::array<Leg, kNumLegs> order;
+    for (int t = 0; t < kNumLegs; ++t) order[t] = kCrawlOrder[(last_leg + 1 + t) % kNumLegs];
+    std::stable_sort(order.begin(), order.end(), [&](Leg a, Leg b) {
+      return lifeValue(lives[index(a)]) < lifeValue(lives[index(b)]) - 0.01;
+    });
+    if (cfg_.trace) {
+      std::ostringstream o;
+      o.precision(3);
+      o << "stance " << step << " at " << arc_[s] << " m of " << arc_[last_] << ": lives";
+      for (Leg leg : order)
+        o << " " << toString(leg) << " "
+          << (lives[index(leg)].to_end ? std::string("end")
+                                       : std::to_string(lives[index(leg)].arc_m));
+      trace(o.str());
+    }
+    // The body goes no further than the shortest life minus a reserve: a foot at the very edge
+    // of its reach has no room left for the swing's lift.
+    const int j_cap =
+        indexAtMost(arc_[s] + std::min(cfg_.max_shift_per_step_m,
+                                       std::max(0.0, min_life - cfg_.foot_life_reserve_m)));
+    for (const Leg leg : order) {
+      // The longest shift first; when no foothold works after it, half of it, then none.
+      int cap = std::max(s, j_cap);
+      for (int attempt = 0; attempt < 3; ++attempt) {
+        bool stepped = false;
+        int j_used = -1;
+        if (tryLeg(cur, s, leg, cap, stepped, j_used)) return true;
+        if (out_.out_of_time || out_.stats.expansions > cfg_.max_search_expansions) return false;
+        if (stepped || j_used <= s) break;
+        cap = attempt == 0 ? s + (j_used - s) / 2 : s;
+      }
+    }
+    ++out_.stats.backtracks;
+    trace("backtrack from stance " + std::to_string(step));
+    return false;
+  }
+
+  // The body shift before a step of `leg`: the furthest pose (at most j_cap) reached by a straight
+  // shift with the four feet down after which the other three feet hold the robot.
+  int shiftFor(const PlanStance& cur, int s, int li, int j_cap, StanceEvaluation& shift_ev,
+               StanceEvaluation& swing_ev) {
+    std::array<bool, kNumLegs> support = kAllSupport;
+    support[li] = false;
+    const int stride = std::max(1, (j_cap - s) / 8);
+    for (int j = j_cap;; j = std::max(s, j - stride)) {
+      ++out_.stats.shift_checks;
+      const StanceEvaluation sh =
+          world_.evaluateShift(cur.T_world_base, poses_[j], cur, g_, stability_);
+      if (sh.ok) {
+        PlanStance three = cur;
+        three.T_world_base = poses_[j];
+        three.q = sh.q;
+        const StanceEvaluation sw =
+            world_.evaluateStance(three, support, g_, stability_, kAllContinuous);
+        if (sw.ok) {
+          shift_ev = sh;
+          swing_ev = sw;
+          return j;
+        }
+      }
+      if (j == s) break;
+    }
+    return -1;
+  }
+
+  // One step of `leg` after a body shift to at most pose j_cap, and the search on from there.
+  // `stepped`: some foothold passed every check; `j_used`: the pose the body shifted to.
+  bool tryLeg(const PlanStance& cur, int s, Leg leg, int j_cap, bool& stepped, int& j_used) {
+    const int step = static_cast<int>(out_.plan.steps.size());
+    const int li = index(leg);
+    StanceEvaluation shift_ev, swing_ev;
+    const int j = shiftFor(cur, s, li, j_cap, shift_ev, swing_ev);
+    j_used = j;
+    if (j < 0) {
+      last_failure_ = "leg " + toString(leg) + ": no body shift leaves three feet holding";
+      trace("  " + toString(leg) + ": no shift leaves three feet holding");
+      return false;
+    }
+    const Eigen::Isometry3d& T = poses_[j];
+    // Candidates: the map's surface voxels in the leg's workspace, ranked by the life they give
+    // the foot (how far the body can go on along the path with the foot still reachable), then by
+    // their distance to the leg's nominal foot landing_lookahead_m further on and their lateral
+    // offset. Only reachability is tested for all of them; collisions, the swing and the new
+    // stance for the best few.
+    const Life life_cur = life(j, leg, cur.feet[li]);
+    const Eigen::Vector3d target =
+        poses_[indexAt(arc_[j] + cfg_.landing_lookahead_m)] * nominal_[li];
+    const Eigen::Vector3d nominal_now = T * nominal_[li];
+    const Eigen::Vector3d y_body = T.linear().col(1);
+    // The region: around the nominal foot from the lookahead out to a stride further on.
+    const Eigen::Vector3d far = poses_[indexAt(arc_[j] + cfg_.stride_m)] * nominal_[li];
+    const Eigen::Vector3d half = Eigen::Vector3d::Constant(cfg_.candidate_radius_m);
+    Eigen::AlignedBox3d region(target - half, target + half);
+    region.extend(far - half).extend(far + half);
+    const Eigen::Vector3d centre = region.center();
+    world_.map().surfaceVoxels(region, voxels_);
+    recorded_ = 0;
+    struct Scored {
+      double score;
+      double life;
+      Foothold f;
+      Eigen::Vector3d q;
+    };
+    std::vector<Scored> scored;
+    int reachable = 0;
+    for (const SurfaceVoxel& v : voxels_) {
+      if (!v.hasNormal()) continue;
+      const Eigen::Vector3d& p = v.surface_point_world;
+      if (v.n_world.dot(T.translation() - p) <= 0.0) continue;  // faces away from the body
+      if ((p - cur.feet[li].p_world).norm() < cfg_.min_step_m) continue;
+      if (v.quality < cfg_.min_quality) {
+        reject(leg, step, p, RejectReason::kNonSteel);
+        continue;
+      }
+      Foothold f;
+      f.p_world = p;
+      f.n_world = v.n_world;
+      f.surface_id = world_.map().resolvePlaneId(v.plane_id);
+      f.quality = v.quality;
+      ++out_.stats.candidates;
+      const LegEvaluation le = world_.legKinematics(T, leg, f);
+      if (!le.ok) {
+        reject(leg, step, p, le.reason);
+        continue;
+      }
+      ++reachable;
+      const Life l = life(j, leg, f);
+      if (!l.to_end && l.arc_m < life_cur.arc_m + cfg_.min_step_m) continue;  // no progress
+      if (life_cur.to_end) continue;  // this foot need not move
+      const double lateral = std::abs(y_body.dot(p - nominal_now));
+      const double value = lifeValue(l);
+      scored.push_back(
+          {value - 0.5 * lateral - 0.1 * (p - target).norm() + 0.05 * le.tilt_margin_rad, value, f,
+           le.q});
+    }
+    std::sort(scored.begin(), scored.end(),
+              [](const Scored& a, const Scored& b) { return a.score > b.score; });
+    if (cfg_.trace) {
+      std::ostringstream o;
+      o.precision(3);
+      o << "  " << toString(leg) << ": shift " << (arc_[j] - arc_[s]) << " m to "
+        << format3(T.translation()) << " n " << format3(T.linear().col(2)) << " box "
+        << format3(centre) << ", foot life " << lifeValue(life_cur) << ", " << voxels_.size()
+        << " voxels, " << reachable << " reachable, " << scored.size() << " make progress";
+      if (!scored.empty())
+        o << ", best " << format3(scored.front().f.p_world) << " life " << scored.front().life;
+      trace(o.str());
+    }
+    int tried = 0;
+    std::array<int, 5> failed{};  // by RejectReason
+    std::vector<Foothold> taken;
+    for (const Scored& c : scored) {
+      if (tried >= cfg_.search_branching) break;
+      const Foothold& f = c.f;
+      const Eigen::Vector3d& p = f.p_world;
+      // Alternatives should differ: skip footholds next to one already tried.
+      bool near_taken = false;
+      for (const Foothold& o : taken) near_taken |= (o.p_world - p).norm() < 0.06;
+      if (near_taken) continue;
+      ++out_.stats.candidates_checked;
+      if (!world_.legFree(T, leg, c.q)) {
+        reject(leg, step, p, RejectReason::kCollision);
+        ++failed[static_cast<int>(RejectReason::kCollision)];
+        continue;
+      }
+      if (const auto problem = world_.swingProblem(T, leg, cur.feet[li], f)) {
+        reject(leg, step, p, *problem);
+        ++failed[static_cast<int>(*problem)];
+        continue;
+      }
+      PlanStance after = cur;
+      after.T_world_base = T;
+      after.feet[li] = f;
+      after.q = swing_ev.q;
+      after.q[li] = c.q;
+      std::array<bool, kNumLegs> continuous = kAllContinuous;
+      continuous[li] = false;  // the swing leg lands on whichever branch fits
+      const StanceEvaluation st =
+          world_.evaluateStance(after, kAllSupport, g_, stability_, continuous);
+      if (!st.ok) {
+        reject(leg, step, p, st.failure);
+        ++failed[static_cast<int>(st.failure)];
+        continue;
+      }
+      ++tried;
+      stepped = true;
+      taken.push_back(f);
+      PlanStep ps;
+      ps.leg = leg;
+      ps.from = cur.feet[li];
+      ps.to = f;
+      ps.T_world_base = T;
+      ps.stability_margin =
+          std::min({shift_ev.stability_margin, swing_ev.stability_margin, st.stability_margin});
+      ps.adhesion_margin =
+          std::min({shift_ev.adhesion_margin, swing_ev.adhesion_margin, st.adhesion_margin});
+      ps.tilt_margin_rad = std::min({shift_ev.tilt_margin_rad, st.tilt_margin_rad});
+      after.q = st.q;
+      out_.plan.steps.push_back(ps);
+      out_.plan.stances.push_back(after);
+      if (cfg_.trace)
+        trace("  step " + std::to_string(step) + ": " + toString(leg) + " to " + format3(p) +
+              " (life " + std::to_string(c.life) + ")");
+      if (search(after, j, crawlPosition(leg))) return true;
+      out_.plan.steps.pop_back();
+      out_.plan.stances.pop_back();
+      if (out_.out_of_time || out_.stats.expansions > cfg_.max_search_expansions) return false;
+    }
+    if (tried == 0) {
+      last_failure_ = "leg " + toString(leg) + ": no foothold that makes progress";
+      if (cfg_.trace) {
+        std::string why;
+        for (int r = 0; r < 5; ++r) {
+          if (failed[r] > 0)
+            why += " " + toString(static_cast<RejectReason>(r)) + " " + std::to_string(failed[r]);
+        }
+        trace("  " + toString(leg) + ": no foothold that makes progress; failed:" + why);
+      }
+    }
+    return false;
+  }
+
+  const MapWorld& world_;
+  const StaticStabilityChecker& stability_;
+  const std::vector<Eigen::Isometry3d>& poses_;
+  const Eigen::Vector3d g_;
+  const FootholdPlannerConfig& cfg_;
+  const std::chrono::steady_clock::time_point t0_;
+  std::vector<RejectedFoothold>& rejected_;
+  const std::array<Eigen::Vector3d, kNumLegs> nominal_;
+  const int last_;
+  const double cos_end_;
+  std::vector<double> arc_;
+  std::vector<SurfaceVoxel> voxels_;
+  CrawlOutcome out_;
+  FootholdPlan best_partial_;
+  double best_progress_ = 0.0;
+  int best_steps_ = 0;
+  int recorded_ = 0;
+  std::string last_failure_ = "no leg can step";
+};
+
+}  // namespace
+
+CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker& stability,
+                            const PlanStance& start, const std::vector<Eigen::Isometry3d>& poses,
+                            const Eigen::Vector3d& gravity_world,
+                            const FootholdPlannerConfig& config,
+                            std::chrono::steady_clock::time_point t0,
+                            std::vector<RejectedFoothold>& rejected) {
+  if (poses.empty()) {
+    CrawlOutcome out;
+    out.reason = "empty body path";
+    return out;
+  }
+  return CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected).run(start);
+}
+
+}  // namespace ferroclimb::planner_detail
