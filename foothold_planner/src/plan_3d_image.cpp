@@ -201,7 +201,7 @@ void writePlan3dImage(const std::string& path, const SurfaceMap& map, const Plan
       const double shade = 0.45 + 0.55 * std::abs(n.dot(light));
       const cv::Scalar tint(110 + 110 * std::abs(n.z()), 110 + 110 * std::abs(n.y()),
                             110 + 110 * std::abs(n.x()));
-      f.colour = v.quality >= 0.05 ? tint * shade : cv::Scalar(120, 120, 220) * shade;
+      f.colour = v.quality >= 0.05 ? tint * shade : cv::Scalar(70, 70, 70) * shade;
       facets.push_back(std::move(f));
     }
   }
@@ -302,8 +302,8 @@ void writePlan3dImage(const std::string& path, const SurfaceMap& map, const Plan
       text(std::string("    ") + name);
     }
   } else {
-    text("voxel colour: |normal| x red, y green, z blue");
-    cv::rectangle(img, cv::Point(x0, y - 12), cv::Point(x0 + 12, y), cv::Scalar(120, 120, 220),
+    text("colour: normal, |x| red |y| green |z| blue");
+    cv::rectangle(img, cv::Point(x0, y - 12), cv::Point(x0 + 12, y), cv::Scalar(70, 70, 70),
                   cv::FILLED);
     text("    non-magnetic (quality < 0.05)");
   }
