@@ -336,7 +336,9 @@ Built shipHullRibs(Draw& d, const SceneVariantConfig& c, const std::string& name
         seams.push_back({{x1 + k * spacing + side, y, 0.0}, 0.04, "weld_seam"});
   SceneWriter w(name, "hull plate with " + num(rib_height) + " m flat bars every " + num(spacing) +
                           " m, crossing the first");
-  w.box("hull_plate", {x1 - before - 1.0, -1.5, -0.015}, {end, 1.5, 0.0}, "steel", seams);
+  // 20 mm thick like the other plates (the stored scene's 15 mm plate puts its top and bottom faces
+  // within one 2 cm map voxel, where a foot's nearest voxel may be the bottom face's).
+  w.box("hull_plate", {x1 - before - 1.0, -1.5, -0.02}, {end, 1.5, 0.0}, "steel", seams);
   for (int k = 0; k < 2; ++k) {
     const double x = x1 + k * spacing;
     w.box("rib_" + std::to_string(k + 1), {x - 0.006, -1.194, 0.0}, {x + 0.006, 1.194, rib_height},

@@ -134,6 +134,32 @@ struct HeuristicPlanner::Impl {
     return stability.evaluate(T_world_base, q, contacts, support, gravity_world);
   }
 
+  // The swing as plans define it (foothold_plan.h): the ankle lifts along the old normal, moves
+  // straight to above the new foothold, comes down along the new normal. Empty when every sample
+  // is reachable within the joint limits, else where it is not.
+  std::string swingUnreachable(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& from,
+                               const Foothold& to) const {
+    const double foot = robot.legGeometry().foot_length_m, lift = config.swing_clearance_m;
+    const Eigen::Vector3d a0 = from.p_world + foot * from.n_world,
+                          a1 = to.p_world + foot * to.n_world;
+    const Eigen::Vector3d l0 = a0 + lift * from.n_world, l1 = a1 + lift * to.n_world;
+    const Eigen::Isometry3d T_base_world = T_world_base.inverse();
+    auto reachable = [&](const Eigen::Vector3d& p) {
+      return robot.leg(leg).inverse(T_base_world * p).status == IkStatus::kOk;
+    };
+    constexpr int kSamples = 8;
+    const std::array<std::pair<const char*, std::pair<Eigen::Vector3d, Eigen::Vector3d>>, 3> parts =
+        {{{"lift", {a0, l0}}, {"move", {l0, l1}}, {"touchdown", {l1, a1}}}};
+    for (const auto& [what, segment] : parts) {
+      for (int i = 0; i <= kSamples; ++i) {
+        const Eigen::Vector3d p =
+            segment.first + (static_cast<double>(i) / kSamples) * (segment.second - segment.first);
+        if (!reachable(p)) return std::string("swing (") + what + ") unreachable at " + fmt(p);
+      }
+    }
+    return "";
+  }
+
   // One step: the body shifts to T_world_base with the four feet down, then `leg` swings to `to`.
   void step(Walk& w, Leg leg, const Eigen::Isometry3d& T_world_base, const Foothold& to) const {
     const int k = static_cast<int>(w.plan.steps.size());
@@ -149,6 +175,10 @@ struct HeuristicPlanner::Impl {
     const auto q_after = solve(T_world_base, after, *q_shift, &tilt_after, &why);
     if (!q_after)
       throw PatternFails{"step " + std::to_string(k) + " (" + toString(leg) + "): " + why};
+    if (const std::string w_swing =
+            swingUnreachable(T_world_base, leg, w.stance.feet[index(leg)], to);
+        !w_swing.empty())
+      throw PatternFails{"step " + std::to_string(k) + " (" + toString(leg) + "): " + w_swing};
     const StaticStabilityResult four =
         holds(T_world_base, *q_shift, w.stance.feet, -1, w.gravity_world);
     const StaticStabilityResult three =
@@ -216,9 +246,11 @@ struct HeuristicPlanner::Impl {
       leg_at = (leg_at + 1) % kNumLegs;
       const Eigen::Vector3d b_new = b + std::min(s / 8, remaining) * d;
       const Eigen::Vector3d b_land = b_new + std::min(s / 2, (target - b_new).norm()) * d;
-      const Eigen::Vector3d p_nominal = b_land + R * nominal_base[index(leg)];
+      Eigen::Vector3d p_nominal = b_land + R * nominal_base[index(leg)];
       const Foothold& current = w.stance.feet[index(leg)];
       const double advance = (p_nominal - current.p_world).dot(d);
+      // No foot moves more than a stride (the first steps from a square stance would).
+      if (advance > s) p_nominal -= (advance - s) * d;
       if (advance < 0.01) {                           // feet never step back
         if (++idle >= kNumLegs) return std::nullopt;  // at the target's nominal stance
         continue;

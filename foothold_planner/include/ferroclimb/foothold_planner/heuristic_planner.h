@@ -10,8 +10,9 @@
 //   corner and crosses it with a fixed six-step pattern: front feet onto the new surface, hind
 //   feet up to the corner line, hind feet onto the new surface, with fixed body poses in between
 //   chosen so that the front–hind foot distance is the set value;
-// - every stance it reaches is solved by IK (joint limits, ankle tilt) and its static force
-//   feasibility evaluated (static_stability.h) for the margins; where its fixed pattern does not
+// - every stance it reaches is solved by IK (joint limits, ankle tilt, nearest branch), every
+//   swing checked reachable and its static force feasibility evaluated (static_stability.h) for
+//   the margins; it has no collision model (the checker's); where its fixed pattern does not
 //   fit (a foot unreachable, a stance that does not hold, a foothold off adhesive surface) it
 //   fails with no_path and says where.
 // Its output is a FootholdPlan like the planner's, so the same checker (plan_checker.h) judges it.
@@ -28,7 +29,7 @@ namespace ferroclimb {
 
 struct HeuristicPlannerConfig {
   /// Distance each foot moves per step on a plane (the body moves a quarter of it per step).
-  double stride_m = 0.2;
+  double stride_m = 0.15;
   /// The set front–hind foot distance (negative: the robot's nominal stance length).
   double front_hind_distance_m = -1.0;
   /// The plane ahead is fitted to the map voxels in a square of this half size this far ahead of
