@@ -391,8 +391,12 @@ Built tank(Draw& d, const SceneVariantConfig& c, const std::string& name) {
   }
   SceneWriter w(name, "steel tank of radius " + num(radius) + " m, climbing " + num(climb) +
                           " m up its side");
-  w.cylinder("tank", {0.0, 0.0, 3.0}, radius, 6.0, "steel");
-  w.box("floor", {-radius - 2.0, -radius - 2.0, -0.02}, {radius + 2.0, radius + 2.0, 0.0},
+  // As tall as the climb needs and a floor only around the robot: a full 6 m tank standing on a
+  // floor around it takes a true-surface map of 20 s to build.
+  const double height = z0 + climb + 1.2;
+  w.cylinder("tank", {0.0, 0.0, height / 2}, radius, height, "steel");
+  const Eigen::Vector3d under = (radius + 0.5) * radial;
+  w.box("floor", {under.x() - 1.5, under.y() - 1.5, -0.02}, {under.x() + 1.5, under.y() + 1.5, 0.0},
         "concrete");
   w.stance(s.base_world, s.R_world_base, s.feet_world);
   w.goal((radius + c.base_height_m) * radial + (z0 + climb) * up, radial);
