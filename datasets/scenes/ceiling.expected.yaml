@@ -3,5 +3,5 @@
 # lower bounds (docs/PLANNER.md defines them). Every found plan must also pass the independent checker.
 format: 1
 plans:
-  - {goal: near, status: found, steps: [9, 18], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
-  - {goal: far_end, status: found, steps: [45, 80], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
+  - {goal: near, status: found, steps: [8, 12], min_stability_margin: 0.25, min_adhesion_margin: 0.2}
+  - {goal: far_end, status: found, steps: [36, 50], min_stability_margin: 0.25, min_adhesion_margin: 0.2}

@@ -4,4 +4,4 @@
 # along_web (over the flange's convex edge onto the web) is not planned yet: convex corners are to come.
 format: 1
 plans:
-  - {goal: along_top_flange, status: found, steps: [35, 65], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
+  - {goal: along_top_flange, status: found, steps: [28, 40], min_stability_margin: 0.3, min_adhesion_margin: 0.3}

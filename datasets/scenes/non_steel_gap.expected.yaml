@@ -3,5 +3,5 @@
 # lower bounds (docs/PLANNER.md defines them). Every found plan must also pass the independent checker.
 format: 1
 plans:
-  - {goal: across_wood, status: found, steps: [10, 22], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
+  - {goal: across_wood, status: found, steps: [10, 16], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
   - {goal: across_aluminium, status: no_path}

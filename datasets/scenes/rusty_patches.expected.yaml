@@ -3,4 +3,4 @@
 # lower bounds (docs/PLANNER.md defines them). Every found plan must also pass the independent checker.
 format: 1
 plans:
-  - {goal: top, status: found, steps: [25, 48], min_stability_margin: 0.1, min_adhesion_margin: 0.2}
+  - {goal: top, status: found, steps: [20, 30], min_stability_margin: 0.1, min_adhesion_margin: 0.2}

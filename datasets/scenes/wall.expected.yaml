@@ -3,5 +3,5 @@
 # lower bounds (docs/PLANNER.md defines them). Every found plan must also pass the independent checker.
 format: 1
 plans:
-  - {goal: near, status: found, steps: [4, 10], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
-  - {goal: top, status: found, steps: [30, 55], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
+  - {goal: near, status: found, steps: [4, 8], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
+  - {goal: top, status: found, steps: [24, 34], min_stability_margin: 0.3, min_adhesion_margin: 0.3}

@@ -207,7 +207,9 @@ class CrawlSearch {
                StanceEvaluation& swing_ev) {
     std::array<bool, kNumLegs> support = kAllSupport;
     support[li] = false;
+    // The furthest shift with comfortable margins, else the furthest feasible one.
     const int stride = std::max(1, (j_cap - s) / 8);
+    int fallback = -1;
     for (int j = j_cap;; j = std::max(s, j - stride)) {
       ++out_.stats.shift_checks;
       const StanceEvaluation sh =
@@ -218,15 +220,24 @@ class CrawlSearch {
         three.q = sh.q;
         const StanceEvaluation sw =
             world_.evaluateStance(three, support, g_, stability_, kAllContinuous);
-        if (sw.ok) {
+        if (sw.ok && comfortable(sh) && comfortable(sw)) {
           shift_ev = sh;
           swing_ev = sw;
           return j;
         }
+        if (sw.ok && fallback < 0) {
+          fallback = j;
+          shift_ev = sh;
+          swing_ev = sw;
+        }
       }
       if (j == s) break;
     }
-    return -1;
+    return fallback;
+  }
+  bool comfortable(const StanceEvaluation& ev) const {
+    return ev.stability_margin >= cfg_.preferred_margin &&
+           ev.adhesion_margin >= cfg_.preferred_margin;
   }
 
   // One step of `leg` after a body shift to at most pose j_cap, and the search on from there.
@@ -315,14 +326,59 @@ class CrawlSearch {
     int tried = 0;
     std::array<int, 5> failed{};  // by RejectReason
     std::vector<Foothold> taken;
+    // Footholds whose stance holds with less than the preferred margins wait until no better one
+    // is left.
+    std::vector<std::pair<const Scored*, StanceEvaluation>> deferred;
+    bool done = false;
+    // Takes the step and searches on; false when the search must stop.
+    auto take = [&](const Scored& c, const StanceEvaluation& st) -> bool {
+      const Foothold& f = c.f;
+      ++tried;
+      stepped = true;
+      taken.push_back(f);
+      PlanStance after = cur;
+      after.T_world_base = T;
+      after.feet[li] = f;
+      after.q = st.q;
+      PlanStep ps;
+      ps.leg = leg;
+      ps.from = cur.feet[li];
+      ps.to = f;
+      ps.T_world_base = T;
+      ps.stability_margin =
+          std::min({shift_ev.stability_margin, swing_ev.stability_margin, st.stability_margin});
+      ps.adhesion_margin =
+          std::min({shift_ev.adhesion_margin, swing_ev.adhesion_margin, st.adhesion_margin});
+      ps.tilt_margin_rad = std::min({shift_ev.tilt_margin_rad, st.tilt_margin_rad});
+      out_.plan.steps.push_back(ps);
+      out_.plan.stances.push_back(after);
+      if (cfg_.trace)
+        trace("  step " + std::to_string(step) + ": " + toString(leg) + " to " +
+              format3(f.p_world) + " (life " + std::to_string(c.life) + ")");
+      if (search(after, j, crawlPosition(leg))) {
+        done = true;
+        return false;
+      }
+      out_.plan.steps.pop_back();
+      out_.plan.stances.pop_back();
+      return !(out_.out_of_time || out_.stats.expansions > cfg_.max_search_expansions);
+    };
+    auto nearTaken = [&](const Eigen::Vector3d& p) {
+      // Alternatives should differ: skip footholds next to one already tried.
+      for (const Foothold& o : taken) {
+        if ((o.p_world - p).norm() < 0.06) return true;
+      }
+      return false;
+    };
+    int checked = 0;
     for (const Scored& c : scored) {
       if (tried >= cfg_.search_branching) break;
+      // Enough alternatives that hold, none with the preferred margins so far: take those.
+      if (static_cast<int>(deferred.size()) >= cfg_.search_branching && checked >= 20) break;
+      ++checked;
       const Foothold& f = c.f;
       const Eigen::Vector3d& p = f.p_world;
-      // Alternatives should differ: skip footholds next to one already tried.
-      bool near_taken = false;
-      for (const Foothold& o : taken) near_taken |= (o.p_world - p).norm() < 0.06;
-      if (near_taken) continue;
+      if (nearTaken(p)) continue;
       ++out_.stats.candidates_checked;
       if (!world_.legFree(T, leg, c.q)) {
         reject(leg, step, p, RejectReason::kCollision);
@@ -348,29 +404,16 @@ class CrawlSearch {
         ++failed[static_cast<int>(st.failure)];
         continue;
       }
-      ++tried;
-      stepped = true;
-      taken.push_back(f);
-      PlanStep ps;
-      ps.leg = leg;
-      ps.from = cur.feet[li];
-      ps.to = f;
-      ps.T_world_base = T;
-      ps.stability_margin =
-          std::min({shift_ev.stability_margin, swing_ev.stability_margin, st.stability_margin});
-      ps.adhesion_margin =
-          std::min({shift_ev.adhesion_margin, swing_ev.adhesion_margin, st.adhesion_margin});
-      ps.tilt_margin_rad = std::min({shift_ev.tilt_margin_rad, st.tilt_margin_rad});
-      after.q = st.q;
-      out_.plan.steps.push_back(ps);
-      out_.plan.stances.push_back(after);
-      if (cfg_.trace)
-        trace("  step " + std::to_string(step) + ": " + toString(leg) + " to " + format3(p) +
-              " (life " + std::to_string(c.life) + ")");
-      if (search(after, j, crawlPosition(leg))) return true;
-      out_.plan.steps.pop_back();
-      out_.plan.stances.pop_back();
-      if (out_.out_of_time || out_.stats.expansions > cfg_.max_search_expansions) return false;
+      if (!comfortable(st)) {
+        deferred.emplace_back(&c, st);
+        continue;
+      }
+      if (!take(c, st)) return done;
+    }
+    for (const auto& [c, st] : deferred) {
+      if (tried >= cfg_.search_branching) break;
+      if (nearTaken(c->f.p_world)) continue;
+      if (!take(*c, st)) return done;
     }
     if (tried == 0) {
       last_failure_ = "leg " + toString(leg) + ": no foothold that makes progress";

@@ -13,22 +13,25 @@
 //    about n from a reference heading (see bodyPose()). A state is valid when the body box (grown
 //    by body_clearance_m) is free in the map and every leg's workspace meets adhesive surface: some
 //    surface point near the leg's nominal foot is reachable by IK within joint limits with the
-//    ankle tilt within its limit. Validity is a function of the state alone, so motion checks are
-//    symmetric (RRTConnect checks its goal tree's edges backwards). The planner (RRTConnect, RRT*,
-//    PRM*, BIT*) is a configuration choice; success means haveExactSolutionPath().
-// 2. Footholds along the path. The path is simplified, resampled every path_step_m and turned
-//    into body poses. A depth-first crawl then walks it: at each stance the legs are tried in crawl
-//    order (LH, LF, RH, RF, starting after the leg that moved last); for a leg the body first
-//    shifts as far along the path as the four feet allow (reach, limits, tilt, leg and body
+//    ankle tilt within its limit, and the base is within max_body_height_m of a surface. Validity
+//    is a function of the state alone, so motion checks are symmetric (RRTConnect checks its goal
+//    tree's edges backwards). The planner (RRTConnect, RRT*, PRM*, BIT*) is a configuration choice;
+//    success means haveExactSolutionPath().
+// 2. Footholds along the path (foothold_search.cpp). The path is simplified, resampled every
+//    path_step_m and turned into body poses. A foot's life is how far the body can go on along the
+//    path with the foot reachable. At each stance the leg whose foot has the shortest life steps
+//    first; the body first shifts as far along the path as the four feet allow (shortest life less
+//    foot_life_reserve_m, at most max_shift_per_step_m; reach, limits, tilt, leg and body
 //    collision, four-foot force feasibility over the straight shift) with the other three feet
-//    still holding the robot, then candidate footholds (map surface voxels around the leg's nominal
-//    foot landing_lookahead_m further on) are ranked by distance to it; one is taken if it is
-//    adhesive, reachable within the tilt limit, lives longer than the current foot (the body can
-//    go further along the path with it reachable), its swing is free and reachable and the new
-//    stance holds. search_branching such footholds per leg are kept as alternatives to backtrack
-//    to (max_search_expansions stances per path). Rejected candidates are kept with the reason
-//    (for pictures). When no sequence is found, another body path is planned, up to
-//    max_body_paths times or the time budget.
+//    still holding the robot, then candidate footholds (map surface voxels around the leg's
+//    nominal foot from landing_lookahead_m to a stride further on) that are adhesive and
+//    reachable are ranked by the life they give the foot, then lateral offset and distance to the
+//    nominal foot; the best ones are checked for leg collision, a free and reachable swing and a
+//    holding stance. search_branching such footholds per leg are kept as alternatives to backtrack
+//    to (max_search_expansions stances per path); with no foothold after the longest shift, half
+//    of it and then none are tried. Rejected candidates are kept with the reason (for pictures).
+//    When no sequence is found, another body path is planned, up to max_body_paths times or the
+//    time budget.
 // 3. Checks. Every stance and shift: IK within limits for all four legs, ankle tilt, leg segments
 //    and body box free in the map, static force feasibility (static_stability.h). Every swing:
 //    swing path free and reachable from the swing pose. An independent checker (plan_checker.h)
@@ -96,6 +99,10 @@ struct FootholdPlannerConfig {
   /// Stances with a smaller stability margin (static_stability.h) are refused: feasible is not
   /// enough to plan on.
   double min_stability_margin = 0.05;
+  /// Body shifts and footholds whose stability and adhesion margins both reach this are taken
+  /// before those that only reach the minimum (the furthest shift with these margins, then the
+  /// furthest feasible one).
+  double preferred_margin = 0.2;
   StaticStabilityConfig stability;
   /// Record the foothold search stance by stance in PlanResult::trace (for diagnosis).
   bool trace = false;
