@@ -61,9 +61,10 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     gait.max_body_speed_m_s = 0.25;
   }
   if (options.speed_m_s > 0.0) {
+    const double ground_step_s = crawl.ground_stride_m / (4.0 * options.speed_m_s);
     const double step_s = crawl.stride_m / (4.0 * options.speed_m_s);
     gait.four_feet_ground_s =
-        std::max(gait.four_feet_ground_s, step_s - gait.swing_duration_ground_s);
+        std::max(gait.four_feet_ground_s, ground_step_s - gait.swing_duration_ground_s);
     gait.four_feet_climbing_s = std::max(gait.four_feet_climbing_s, step_s - gait.swing_duration_s);
   }
   Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();

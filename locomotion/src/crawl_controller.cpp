@@ -264,7 +264,21 @@ struct CrawlController::Impl {
         schedule.retimePhaseEnd(phase, t + tick);
         return;
       }
-      // Swing.
+      // Swing. On the ground the magnet of the foot that lifts next may start switching off during
+      // this swing, when its lead reaches back into it (the EPM's 0.35 s switch-off is longer than
+      // the ground's four-feet time): gravity presses the robot onto the ground, and the support
+      // check must still pass with the swinging foot in the air and the released one only pushing.
+      // On walls and ceilings three feet keep their magnets on through every swing.
+      const int next = p.step + 1;
+      if (next < static_cast<int>(plan.steps.size()) && off_sent_step < next &&
+          schedule.groundStance(p.step) && schedule.groundStance(next) &&
+          t >= schedule.magnetOffTime_s(next)) {
+        const Leg next_leg = plan.steps[next].leg;
+        if (next_leg != leg && supportHolds(next_leg, t, true)) {
+          commandMagnet(next_leg, false, t);
+          off_sent_step = next;
+        }
+      }
       double distance = 0.0, push = 0.0;
       touchdownSignals(leg, step, m, &distance, &push);
       if (on_sent_step < p.step && t >= schedule.magnetOnTime_s(p.step) &&
@@ -293,10 +307,15 @@ struct CrawlController::Impl {
       // The signal must persist: swing dynamics give short torque spikes.
       contact_signal_s = contact_signal ? contact_signal_s + config.tick_period_s : 0.0;
       if (contact_signal_s >= config.touchdown_persistence_s) {
+        // The foot touched when the signal began, not when it had persisted long enough: the
+        // magnet's record goes from then, and on the ground (fast steps) the schedule too, so
+        // that the persistence is not added to every step.
+        const double touched_at_s = t - contact_signal_s + config.tick_period_s;
+        const bool ground_step = schedule.groundStance(p.step) && schedule.groundStance(p.step + 1);
         contact_signal_s = 0.0;
         stance[index(leg)] = true;
-        // Pulses that completed before the detected touchdown may have fired in the air.
-        magnets[index(leg)].contact_since_s = t;
+        // Pulses that completed before the touchdown may have fired in the air.
+        magnets[index(leg)].contact_since_s = touched_at_s;
         push_samples = 0;
         // The stance holds the ankle where it touched, pressed a little further along the normal
         // (the passive ankle may have touched with an edge of its pad and must flatten), but never
@@ -322,7 +341,7 @@ struct CrawlController::Impl {
           commandMagnet(leg, true, t);
           on_sent_step = p.step;
         }
-        schedule.retimePhaseEnd(phase, t);
+        schedule.retimePhaseEnd(phase, ground_step ? touched_at_s : t);
         ++telemetry.steps_completed;
         ++phase;
         continue;

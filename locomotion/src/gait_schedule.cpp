@@ -42,6 +42,9 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
       config_.max_body_speed_m_s <= 0.0 || config_.max_body_rate_rad_s <= 0.0) {
     throw InputError("gait: durations must be >= 0 and speeds > 0");
   }
+  if (!(config_.ground_shift_into_swing >= 0.0 && config_.ground_shift_into_swing < 1.0)) {
+    throw InputError("gait: ground_shift_into_swing must be in [0, 1)");
+  }
   double t = start_time_s;
   auto shiftDuration = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                            double minimum_s) {
@@ -54,14 +57,20 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
     const bool ground = groundStance(static_cast<int>(k));
     const double four_feet = ground ? config_.four_feet_ground_s : config_.four_feet_climbing_s;
     const double swing_s = config_.swingDuration(ground);
-    const double shift = shiftDuration(plan_.stances[k].T_world_base, step.T_world_base, four_feet);
-    phases_.push_back({PhaseType::kShift, static_cast<int>(k), t, t + shift, shift});
+    // The part of the swing the body motion may use (ground only), and the phase with four feet
+    // down: at least the four-feet time, longer when the motion needs more than both together.
+    const double into_swing = ground ? config_.ground_shift_into_swing * swing_s : 0.0;
+    const double motion =
+        shiftDuration(plan_.stances[k].T_world_base, step.T_world_base, four_feet + into_swing);
+    const double shift = motion - into_swing;
+    phases_.push_back({PhaseType::kShift, static_cast<int>(k), t, t + shift, motion});
     t += shift;
     phases_.push_back({PhaseType::kSwing, static_cast<int>(k), t, t + swing_s, swing_s});
     t += swing_s;
-    swings_.emplace_back(ankleOf(step.from, foot_length_m_), step.from.n_world,
-                         ankleOf(step.to, foot_length_m_), step.to.n_world, plan_.swing_clearance_m,
-                         swing_s);
+    swings_.emplace_back(
+        ankleOf(step.from, foot_length_m_), step.from.n_world, ankleOf(step.to, foot_length_m_),
+        step.to.n_world, plan_.swing_clearance_m, swing_s,
+        ground ? SwingTiming::kTrapezoidArcLength : SwingTiming::kMinJerkParameter);
   }
   const Eigen::Isometry3d& last =
       plan_.steps.empty() ? plan_.stances.front().T_world_base : plan_.steps.back().T_world_base;
@@ -102,9 +111,10 @@ BodyReference GaitSchedule::body(double t_s) const {
       return bodyShift(plan_.stances[p.step].T_world_base, plan_.steps[p.step].T_world_base,
                        p.motion_s, t_s - p.start_s);
     case PhaseType::kSwing: {
-      BodyReference ref;
-      ref.T_world_base = plan_.steps[p.step].T_world_base;
-      return ref;
+      // The shift before it, when its motion reaches into the swing; otherwise its end pose.
+      const GaitPhase& shift = phases_[i - 1];
+      return bodyShift(plan_.stances[p.step].T_world_base, plan_.steps[p.step].T_world_base,
+                       shift.motion_s, t_s - shift.start_s);
     }
     case PhaseType::kFinalShift: {
       const Eigen::Isometry3d& from = plan_.steps.empty() ? plan_.stances.front().T_world_base

@@ -14,6 +14,29 @@ MinJerk minJerk(double tau) {
   return m;
 }
 
+MinJerk smoothTrapezoid(double tau, double ramp) {
+  const double a = std::clamp(ramp, 1e-3, 0.5);
+  const double rate = 1.0 / (1.0 - a);
+  // First ramp: rate·(1 − cos(πτ/a))/2, integrated.
+  auto rising = [&](double t) {
+    MinJerk m;
+    m.ds_dtau = rate * 0.5 * (1.0 - std::cos(M_PI * t / a));
+    m.s = rate * (0.5 * t - a / (2.0 * M_PI) * std::sin(M_PI * t / a));
+    return m;
+  };
+  const double t = std::clamp(tau, 0.0, 1.0);
+  if (t <= a) return rising(t);
+  if (t >= 1.0 - a) {
+    MinJerk m = rising(1.0 - t);
+    m.s = 1.0 - m.s;
+    return m;
+  }
+  MinJerk m;
+  m.ds_dtau = rate;
+  m.s = rate * (0.5 * a + (t - a));
+  return m;
+}
+
 BodyReference bodyShift(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to,
                         double duration_s, double t_s) {
   BodyReference ref;
@@ -37,14 +60,48 @@ BodyReference bodyShift(const Eigen::Isometry3d& from, const Eigen::Isometry3d& 
 
 SwingTrajectory::SwingTrajectory(const Eigen::Vector3d& p_from, const Eigen::Vector3d& n_from,
                                  const Eigen::Vector3d& p_to, const Eigen::Vector3d& n_to,
-                                 double clearance_m, double duration_s)
-    : n_to_(n_to.normalized()), duration_s_(std::max(duration_s, 1e-3)) {
+                                 double clearance_m, double duration_s, SwingTiming timing)
+    : n_to_(n_to.normalized()), duration_s_(std::max(duration_s, 1e-3)), timing_(timing) {
   // A cubic Bézier peaks at 3/4 of its handles' offset when both point the same way.
   const double handle = clearance_m * 4.0 / 3.0;
   control_[0] = p_from;
   control_[1] = p_from + handle * n_from.normalized();
   control_[2] = p_to + handle * n_to_;
   control_[3] = p_to;
+  arc_m_[0] = 0.0;
+  for (int i = 0; i < kArcSamples; ++i) {
+    const double u0 = static_cast<double>(i) / kArcSamples;
+    const double u1 = static_cast<double>(i + 1) / kArcSamples;
+    const double speed_integral =
+        (tangent(u0).norm() + 4.0 * tangent(0.5 * (u0 + u1)).norm() + tangent(u1).norm()) / 6.0 *
+        (u1 - u0);
+    arc_m_[i + 1] = arc_m_[i] + speed_integral;
+  }
+}
+
+Eigen::Vector3d SwingTrajectory::point(double u) const {
+  const double w = 1.0 - u;
+  return w * w * w * control_[0] + 3.0 * w * w * u * control_[1] + 3.0 * w * u * u * control_[2] +
+         u * u * u * control_[3];
+}
+
+Eigen::Vector3d SwingTrajectory::tangent(double u) const {
+  const double w = 1.0 - u;
+  return 3.0 * w * w * (control_[1] - control_[0]) + 6.0 * w * u * (control_[2] - control_[1]) +
+         3.0 * u * u * (control_[3] - control_[2]);
+}
+
+double SwingTrajectory::parameterAt(double l_m, double* du_dl) const {
+  const auto it = std::upper_bound(arc_m_.begin(), arc_m_.end(), l_m);
+  const int i = std::clamp(static_cast<int>(it - arc_m_.begin()) - 1, 0, kArcSamples - 1);
+  const double span = arc_m_[i + 1] - arc_m_[i];
+  if (span <= 0.0) {
+    *du_dl = 0.0;
+    return static_cast<double>(i) / kArcSamples;
+  }
+  *du_dl = 1.0 / (kArcSamples * span);
+  const double f = std::clamp((l_m - arc_m_[i]) / span, 0.0, 1.0);
+  return (i + f) / kArcSamples;
 }
 
 PointReference SwingTrajectory::at(double t_s, double search_speed_m_s,
@@ -57,15 +114,23 @@ PointReference SwingTrajectory::at(double t_s, double search_speed_m_s,
                                    : Eigen::Vector3d::Zero();
     return ref;
   }
-  const MinJerk m = minJerk(t_s / duration_s_);
-  const double s = m.s, u = 1.0 - s;
-  ref.p = u * u * u * control_[0] + 3.0 * u * u * s * control_[1] + 3.0 * u * s * s * control_[2] +
-          s * s * s * control_[3];
-  const Eigen::Vector3d dp_ds = 3.0 * u * u * (control_[1] - control_[0]) +
-                                6.0 * u * s * (control_[2] - control_[1]) +
-                                3.0 * s * s * (control_[3] - control_[2]);
-  ref.v = t_s >= 0.0 ? Eigen::Vector3d(dp_ds * m.ds_dtau / duration_s_) : Eigen::Vector3d::Zero();
-  if (t_s < 0.0) ref.p = control_[0];
+  if (t_s <= 0.0) {
+    ref.p = control_[0];
+    return ref;
+  }
+  if (timing_ == SwingTiming::kMinJerkParameter) {
+    const MinJerk m = minJerk(t_s / duration_s_);
+    ref.p = point(m.s);
+    ref.v = tangent(m.s) * (m.ds_dtau / duration_s_);
+    return ref;
+  }
+  const double length = arc_m_[kArcSamples];
+  const MinJerk m = smoothTrapezoid(t_s / duration_s_, kSwingRamp);
+  double du_dl = 0.0;
+  const double u = parameterAt(m.s * length, &du_dl);
+  ref.p = point(u);
+  // The derivative of the position above (the parameter is linear in arc length between samples).
+  ref.v = tangent(u) * du_dl * (length * m.ds_dtau / duration_s_);
   return ref;
 }
 

@@ -89,12 +89,15 @@ TEST_F(CrawlControllerOnCan, SetPointsReachTheMotorsOverTheBus) {
     }
   }
   EXPECT_EQ(controller_->telemetry().mode, ControllerMode::kWalking);
-  // The first leg to step has been released (0.35 s ahead of its lift-off); the others hold.
+  // The first leg to step has been released (0.35 s ahead of its lift-off); on the ground the
+  // second one's release starts during the first swing (the ground's four-feet time is shorter
+  // than the switch-off); the others hold.
   const Leg first = plan_.steps.front().leg;
+  const Leg second = plan_.steps[1].leg;
   for (Leg leg : kAllLegs) {
     const MagnetState state = measurement_.magnets[index(leg)].state;
-    if (leg == first) {
-      EXPECT_NE(state, MagnetState::kOn);
+    if (leg == first || leg == second) {
+      EXPECT_NE(state, MagnetState::kOn) << toString(leg);
     } else {
       EXPECT_EQ(state, MagnetState::kOn) << toString(leg);
     }

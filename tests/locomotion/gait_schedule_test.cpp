@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "crawl_test_support.h"
+#include "ferroclimb/core/errors.h"
 
 namespace ferroclimb {
 namespace {
@@ -32,6 +33,33 @@ TEST(GaitSchedule, FourFeetTimeFollowsTheOrientation) {
       }
     }
   }
+}
+
+TEST(GaitSchedule, OnTheGroundTheBodyKeepsMovingIntoTheSwingAndStopsBeforeTouchdown) {
+  GaitConfig config;
+  config.ground_shift_into_swing = 0.6;
+  for (const char* name : {"flat_ground", "wall"}) {
+    const GaitSchedule schedule = scheduleFor(name, config);
+    const bool ground = std::string(name) == "flat_ground";
+    int moving_swings = 0;
+    for (const GaitPhase& p : schedule.phases()) {
+      if (p.type != PhaseType::kSwing) continue;
+      const Eigen::Isometry3d& swing_pose = schedule.plan().steps[p.step].T_world_base;
+      const double d =
+          (schedule.body(p.start_s).T_world_base.translation() - swing_pose.translation()).norm();
+      if (d > 1e-4) ++moving_swings;
+      if (!ground) EXPECT_LT(d, 1e-9) << name << " step " << p.step;
+      // The plan's swing pose is reached at 60 % of the swing and held to touchdown.
+      const double t_reached = p.start_s + 0.6 * (p.end_s - p.start_s);
+      for (double t : {t_reached + 1e-6, 0.5 * (t_reached + p.end_s), p.end_s - 1e-6}) {
+        EXPECT_TRUE(schedule.body(t).T_world_base.isApprox(swing_pose, 1e-9)) << name << " " << t;
+        EXPECT_LT(schedule.body(t).v_world_base.norm(), 1e-9);
+      }
+    }
+    if (ground) EXPECT_GT(moving_swings, 0);
+  }
+  config.ground_shift_into_swing = 1.0;
+  EXPECT_THROW(scheduleFor("flat_ground", config), InputError);
 }
 
 TEST(GaitSchedule, OneLegSwingsAtATimeAndPhasesAreContiguous) {

@@ -69,6 +69,71 @@ TEST(SwingTrajectory, PeaksAtTheClearanceOnAFlatStep) {
   EXPECT_NEAR(peak, 0.05, 1e-3);
 }
 
+TEST(SmoothTrapezoid, RisesSmoothlyToItsPlateauAndEndsAtRest) {
+  for (double ramp : {0.1, 0.3, 0.5}) {
+    EXPECT_DOUBLE_EQ(smoothTrapezoid(0.0, ramp).s, 0.0);
+    EXPECT_NEAR(smoothTrapezoid(1.0, ramp).s, 1.0, 1e-12);
+    EXPECT_NEAR(smoothTrapezoid(0.5, ramp).s, 0.5, 1e-12);
+    EXPECT_NEAR(smoothTrapezoid(0.0, ramp).ds_dtau, 0.0, 1e-12);
+    EXPECT_NEAR(smoothTrapezoid(1.0, ramp).ds_dtau, 0.0, 1e-12);
+    double peak = 0.0, last_rate = 0.0;
+    for (int i = 0; i <= 1000; ++i) {
+      const double tau = i * 1e-3;
+      const MinJerk m = smoothTrapezoid(tau, ramp);
+      const double fd = (smoothTrapezoid(tau + 1e-7, ramp).s - m.s) / 1e-7;
+      if (tau < 1.0) EXPECT_NEAR(fd, m.ds_dtau, 1e-5) << ramp << " " << tau;
+      // The rate is continuous (its derivative is bounded by π / (2 ramp (1 − ramp))).
+      if (i > 0) EXPECT_LT(std::abs(m.ds_dtau - last_rate), 1e-3 * M_PI / (ramp * (1 - ramp)));
+      last_rate = m.ds_dtau;
+      peak = std::max(peak, m.ds_dtau);
+    }
+    EXPECT_NEAR(peak, 1.0 / (1.0 - ramp), 1e-9);
+  }
+}
+
+TEST(SwingTrajectory, MovesAlongItsPathWithASmoothTrapezoidalTimeLaw) {
+  // A 0.3 m ground step: the foot's speed peaks at 1/(1 − 0.2) × length ÷ duration, in the
+  // swing's middle part, and the path is covered in proportion to the time law.
+  const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  const double T = 0.3;
+  const SwingTrajectory swing(Eigen::Vector3d(0, 0, 0.06), n, Eigen::Vector3d(0.3, 0, 0.06), n,
+                              0.05, T, SwingTiming::kTrapezoidArcLength);
+  EXPECT_TRUE(swing.at(0.0).p.isApprox(Eigen::Vector3d(0, 0, 0.06)));
+  EXPECT_TRUE(swing.at(T).p.isApprox(Eigen::Vector3d(0.3, 0, 0.06)));
+  for (double t : {0.02, 0.1, 0.15, 0.25}) {
+    const Eigen::Vector3d v_fd = (swing.at(t + 1e-7).p - swing.at(t).p) / 1e-7;
+    EXPECT_LT((v_fd - swing.at(t).v).norm(), 1e-4) << t;
+  }
+  // Less peak speed than the parameter's minimum-jerk timing of the same path.
+  const SwingTrajectory parameter_timed(Eigen::Vector3d(0, 0, 0.06), n,
+                                        Eigen::Vector3d(0.3, 0, 0.06), n, 0.05, T);
+  double parameter_peak = 0.0;
+  for (int i = 0; i <= 300; ++i) {
+    parameter_peak = std::max(parameter_peak, parameter_timed.at(i * T / 300).v.norm());
+  }
+  EXPECT_GT(swing.length_m(), 0.3);
+  EXPECT_LT(swing.length_m(), 0.3 + 4 * 0.05);
+  double peak = 0.0, t_peak = 0.0, walked = 0.0;
+  Eigen::Vector3d last = swing.at(0.0).p;
+  for (int i = 1; i <= 3000; ++i) {
+    const double t = i * T / 3000;
+    const PointReference r = swing.at(t);
+    if (r.v.norm() > peak) {
+      peak = r.v.norm();
+      t_peak = t;
+    }
+    walked += (r.p - last).norm();
+    last = r.p;
+    if (i == 1500) EXPECT_NEAR(walked, 0.5 * swing.length_m(), 1e-3);
+  }
+  EXPECT_NEAR(walked, swing.length_m(), 1e-3);
+  // (Within 4 %: the curve parameter is interpolated linearly in arc length between samples.)
+  EXPECT_NEAR(peak, swing.length_m() / T / 0.8, 0.04 * peak);
+  EXPECT_LT(peak, 0.6 * parameter_peak);
+  EXPECT_GT(t_peak, 0.19 * T);
+  EXPECT_LT(t_peak, 0.81 * T);
+}
+
 TEST(SwingTrajectory, KeepsSearchingDownTheNormalAfterAMissedTouchdownThenStops) {
   const Eigen::Vector3d n = -Eigen::Vector3d::UnitZ();  // a ceiling
   const SwingTrajectory swing(Eigen::Vector3d(0, 0, 1), n, Eigen::Vector3d(0.2, 0, 1), n, 0.05,

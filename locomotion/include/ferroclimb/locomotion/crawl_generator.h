@@ -23,7 +23,7 @@ namespace ferroclimb {
 struct CrawlConfig {
   double stride_m = 0.26;  ///< how far each foot moves per step (and the body per cycle)
   /// The stride on the ground, where gravity presses the feet down and longer steps hold.
-  double ground_stride_m = 0.28;
+  double ground_stride_m = 0.32;
   double swing_clearance_m = 0.05;  ///< swing height off the surface
   /// Ground only: the body's centre of mass stays this far inside the support triangle.
   double ground_support_margin_m = 0.03;

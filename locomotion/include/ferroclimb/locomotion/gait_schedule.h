@@ -6,7 +6,8 @@
 // the body and ankle references at any time (for the controller's tick and for the MPC horizon),
 // the magnet command times offset before lift-off and touchdown to absorb the EPM's switching
 // times, and it is retimed when a phase ends early or late (early/late touchdown, a lift-off held
-// back by the safety check).
+// back by the safety check). On the ground the shift's body motion continues into the swing
+// (GaitConfig::ground_shift_into_swing).
 
 #include <Eigen/Geometry>
 #include <vector>
@@ -21,7 +22,7 @@ struct GaitConfig {
   /// Swing duration, by the orientation of the surface the foot leaves (on the ground the magnets
   /// do not carry the robot, so the legs may move faster).
   double swing_duration_s = 0.4;
-  double swing_duration_ground_s = 0.35;
+  double swing_duration_ground_s = 0.27;
   /// Swing duration of plan step `step` given whether its stance is ground.
   double swingDuration(bool ground) const {
     return ground ? swing_duration_ground_s : swing_duration_s;
@@ -31,6 +32,13 @@ struct GaitConfig {
   double four_feet_climbing_s = 0.6;
   /// A stance counts as ground when its mean foot normal is within this angle of "up" (−gravity).
   double ground_max_tilt_deg = 30.0;
+  /// On the ground the body shift before a step goes on into that step's swing for this fraction
+  /// of the swing (the foot lifts while the body still moves, and the plan's swing pose is
+  /// reached before the foot can touch down: less than CrawlControllerConfig's
+  /// touchdown_min_progress). Spread over more time, the shift needs less acceleration, so less
+  /// tangential force at the feet. Walls and ceilings keep the plan's shift-then-swing, with three
+  /// feet on their magnets through every swing.
+  double ground_shift_into_swing = 0.6;
   /// Shifts last at least distance / max_body_speed and angle / max_body_rate (mean values).
   double max_body_speed_m_s = 0.4;
   double max_body_rate_rad_s = 0.6;
@@ -57,6 +65,7 @@ struct GaitPhase {
   double end_s = 0.0;
   /// Duration of the planned motion (body shift or swing) from start_s; a phase retimed to end
   /// later holds the motion's end until end_s, so a retimed phase never makes the reference jump.
+  /// A ground shift's motion may outlast the phase and end inside the following swing.
   double motion_s = 0.0;
 };
 

@@ -4,6 +4,7 @@
 // both ends), with their velocities. Used by both controllers (MPC and the IK baseline).
 
 #include <Eigen/Geometry>
+#include <array>
 
 namespace ferroclimb {
 
@@ -13,6 +14,12 @@ struct MinJerk {
   double ds_dtau = 0.0;
 };
 MinJerk minJerk(double tau);
+
+/// Smooth trapezoidal progress on τ ∈ [0, 1] (clamped): the rate rises as a raised cosine over
+/// the first `ramp` of the time, stays constant, and falls symmetrically over the last `ramp`
+/// (ramp in (0, 0.5]). Rate and its derivative are zero at both ends, like minimum jerk, but the
+/// rate peaks at 1 / (1 − ramp) of the mean instead of 1.875 (1.43 for ramp 0.3).
+MinJerk smoothTrapezoid(double tau, double ramp);
 
 /// A body pose and its twist, world frame.
 struct BodyReference {
@@ -32,28 +39,51 @@ struct PointReference {
   Eigen::Vector3d v = Eigen::Vector3d::Zero();
 };
 
+/// How a swing's path is timed.
+enum class SwingTiming {
+  /// Minimum-jerk timing of the Bézier parameter: slow at both ends, where the curve itself is
+  /// slow too (the foot's speed peaks at about 2.8 × step ÷ duration). Walls and ceilings.
+  kMinJerkParameter,
+  /// The arc length timed by smoothTrapezoid (ramp 0.2): the foot's speed peaks at
+  /// 1.25 × length ÷ duration, so fast ground steps stay within the motors' 100 rpm.
+  kTrapezoidArcLength,
+};
+
 /// The swing of one ankle centre: it leaves `p_from` along `n_from` (the old surface's normal),
 /// peaks about `clearance_m` off the surfaces and comes down onto `p_to` along `n_to`: a cubic
-/// Bézier curve whose end tangents are the normals, traversed with minimum-jerk timing. Past the
-/// end (a late touchdown) the ankle keeps descending along −n_to at `search_speed_m_s`, for at
-/// most `search_depth_m`.
+/// Bézier curve whose end tangents are the normals, timed as `timing` says. Past the end (a late
+/// touchdown) the ankle keeps descending along −n_to at `search_speed_m_s`, for at most
+/// `search_depth_m`.
 class SwingTrajectory {
  public:
   SwingTrajectory() = default;
   SwingTrajectory(const Eigen::Vector3d& p_from, const Eigen::Vector3d& n_from,
                   const Eigen::Vector3d& p_to, const Eigen::Vector3d& n_to, double clearance_m,
-                  double duration_s);
+                  double duration_s, SwingTiming timing = SwingTiming::kMinJerkParameter);
 
   /// `t_s` since lift-off; beyond duration_s() the touchdown search.
   PointReference at(double t_s, double search_speed_m_s = 0.05, double search_depth_m = 0.03) const;
   double duration_s() const { return duration_s_; }
   const Eigen::Vector3d& target() const { return control_[3]; }
   const Eigen::Vector3d& targetNormal() const { return n_to_; }
+  /// Length of the swing's path (the Bézier curve), m.
+  double length_m() const { return arc_m_[kArcSamples]; }
 
  private:
+  static constexpr int kArcSamples = 48;
+  static constexpr double kSwingRamp = 0.2;
+  Eigen::Vector3d point(double u) const;
+  Eigen::Vector3d tangent(double u) const;  ///< d point / d u
+  /// Curve parameter at arc length `l_m` (linear between the tabulated samples) and its
+  /// derivative by arc length there.
+  double parameterAt(double l_m, double* du_dl) const;
+
   Eigen::Vector3d control_[4];
+  /// Arc length from the start to parameter i / kArcSamples, by Simpson's rule per interval.
+  std::array<double, kArcSamples + 1> arc_m_{};
   Eigen::Vector3d n_to_ = Eigen::Vector3d::UnitZ();
   double duration_s_ = 1.0;
+  SwingTiming timing_ = SwingTiming::kMinJerkParameter;
 };
 
 }  // namespace ferroclimb
