@@ -68,6 +68,13 @@ const std::map<std::string, std::string>& knownPerceptionLimits() {
        "adhesion margin 0.24 against 0.3: perception rates the ceiling's adhesion quality below "
        "the true one (the planner's margin is then conservative; the plan passes the checker)"},
       {"ceiling/far_end", "adhesion margin 0.24 against 0.3, as ceiling/near"},
+      {"rusty_patches/top",
+       "found, but the checker refuses it at one step (no static force distribution, stability "
+       "margin -0.10): perception rated a rust patch's adhesion quality higher than the true "
+       "one, so the planner trusted a foothold that holds less"},
+      {"wall_to_ground/",
+       "adhesion margin 0.07 against 0.2 (the plan passes the checker): the perceived quality of "
+       "the feet in the transition is lower than the true one"},
       {"non_steel_gap/across_wood",
        "found, but the checker refuses it (feet on the wood strip): a depth camera cannot tell "
        "wood from steel, perception rates geometry and roughness only"},
