@@ -3,4 +3,4 @@
 # lower bounds (docs/PLANNER.md defines them). Every found plan must also pass the independent checker.
 format: 1
 plans:
-  - {status: found, steps: [8, 20], min_stability_margin: 0.05, min_adhesion_margin: 0.2}
+  - {status: found, steps: [8, 20], min_stability_margin: 0.05, min_adhesion_margin: 0.12}

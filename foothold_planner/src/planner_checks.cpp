@@ -166,8 +166,10 @@ StanceEvaluation MapWorld::evaluateShift(const Eigen::Isometry3d& a, const Eigen
                                          const StaticStabilityChecker& stability) const {
   const double dist = (b.translation() - a.translation()).norm();
   const double angle = rotationAngle(a, b);
+  // Every centimetre / 2°, as the checker samples (at 2 cm / 3° an ankle tilt past its limit
+  // between two samples slipped through on a long corner shift).
   const int n =
-      std::max(1, static_cast<int>(std::ceil(std::max(dist / 0.02, angle / (3.0 * kPi / 180)))));
+      std::max(1, static_cast<int>(std::ceil(std::max(dist / 0.01, angle / (2.0 * kPi / 180)))));
   StanceEvaluation worst;
   worst.ok = true;
   worst.stability_margin = worst.adhesion_margin = worst.tilt_margin_rad =
@@ -204,7 +206,9 @@ std::optional<RejectReason> MapWorld::swingProblem(const Eigen::Isometry3d& T, L
       std::make_pair(a0, a1), std::make_pair(a1, b1), std::make_pair(b1, b0)};
   for (const auto& [p, q] : segments) {
     if (!map_.segmentFree(p, q)) return RejectReason::kCollision;
-    const int n = std::max(1, static_cast<int>(std::ceil((q - p).norm() / 0.02)));
+    // Every centimetre, as the checker samples (at 2 cm a joint limit between two samples slipped
+    // through).
+    const int n = std::max(1, static_cast<int>(std::ceil((q - p).norm() / 0.01)));
     for (int k = 0; k <= n; ++k) {
       const Eigen::Vector3d x = p + (q - p) * (static_cast<double>(k) / n);
       if (kin.inverse(Tinv * x).status != IkStatus::kOk) return RejectReason::kUnreachable;

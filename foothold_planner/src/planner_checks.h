@@ -57,7 +57,7 @@ class MapWorld {
                                   const StaticStabilityChecker& stability,
                                   const std::array<bool, kNumLegs>& continuous = {}) const;
   /// The straight body shift from `a` to `b` with the four feet of `feet` down, checked every
-  /// 2 cm / 3°. The result's margins are the worst over the shift.
+  /// 1 cm / 2° (the checker's sampling). The result's margins are the worst over the shift.
   StanceEvaluation evaluateShift(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                                  const PlanStance& feet, const Eigen::Vector3d& gravity_world,
                                  const StaticStabilityChecker& stability) const;
