@@ -53,8 +53,11 @@ TEST_F(SimCli, AFailedRunReportsWhyAndExitsOne) {
 
 TEST_F(SimCli, WalksTheFootholdPlannersPlan) {
   ASSERT_EQ(run("plan --scene wall --goal near --out " + path("plan.json")).exit_code, 0);
+  // The MPC executes the planner's plans: the IK baseline, with its slower gait and no force
+  // control, ends the planner's long shifts (up to 0.2 m, to 2 cm short of the legs' reach) in an
+  // unreachable-reference hold.
   const Result r = run("sim --scene wall --goal near --plan " + path("plan.json") +
-                       " --controller ik --duration 30 --quiet --out " + path("out"));
+                       " --controller mpc --duration 30 --quiet --out " + path("out"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(read(path("out/report.json")));
   EXPECT_TRUE(j["goal_reached"].get<bool>());

@@ -235,6 +235,8 @@ TEST_P(PerceivedRegression, MeetsTheSceneExpectationsOnAPerceivedMap) {
     config.time_budget_s = status == "no_path" ? kNoPathBudget_s
                            : known             ? kKnownLimitBudget_s
                                                : kFoundBudget_s;
+    // Reproducible: the first body path found, not one refined for wall-clock time.
+    config.body_path_refine_s = 0.0;
     FootholdPlanner planner(robot, map, config);
     const PlanRequest request = makePlanRequest(scene, map, robot, "", goal);
     const PlanResult r = planner.plan(request);

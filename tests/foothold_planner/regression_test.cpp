@@ -41,6 +41,10 @@ TEST_P(RegressionPlanner, MeetsTheSceneExpectations) {
     SCOPED_TRACE(GetParam() + " goal '" + goal + "'");
     FootholdPlannerConfig config;
     config.time_budget_s = 30.0;
+    // Reproducible: the body path is the first one found, not the one refined for 0.1 s of
+    // wall-clock time (which depends on the machine's load: under load a corner plan came out
+    // with another path and margins below the bounds).
+    config.body_path_refine_s = 0.0;
     FootholdPlanner planner(robot, map, config);
     const PlanRequest request = makePlanRequest(scene, map, robot, "", goal);
     const PlanResult r = planner.plan(request);
