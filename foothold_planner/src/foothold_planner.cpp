@@ -511,18 +511,50 @@ PlanRequest makePlanRequest(const Scene& scene, const SurfaceMap& map, const Rob
   req.start.T_world_base.translation() = stance->base_position_world;
   const auto nominal = robot.nominalFeet_base();
   const Eigen::Vector3d n_body = req.start.T_world_base.linear().col(2);
+  const Eigen::Vector3d& p_base = stance->base_position_world;
+  const double radius = 2.0 * map.resolution();
+  std::vector<SurfaceVoxel> near;
   for (int i = 0; i < kNumLegs; ++i) {
     Foothold& f = req.start.feet[i];
     f.p_world = stance->feet_world ? (*stance->feet_world)[i] : req.start.T_world_base * nominal[i];
     f.n_world = n_body;
-    // The map tells the surface under the foot; without one the foot stands on nothing.
-    const auto v = map.nearestSurface(f.p_world, 2.0 * map.resolution());
-    if (v && v->hasNormal()) {
-      f.n_world = v->n_world;
-      f.surface_id = map.resolvePlaneId(v->plane_id);
-      f.quality = v->quality;
+    // The map tells the surface under the foot: the nearest voxel (by centre) whose surface faces
+    // the body. A plate of 1-2 voxels' thickness has its far face as close to the foot as the near
+    // one, and a voxel holding both faces keeps one of them; the far face's normal points away
+    // from the base. Without any surface voxel the foot stands on nothing.
+    map.surfaceVoxels(Eigen::AlignedBox3d(f.p_world - Eigen::Vector3d::Constant(radius),
+                                          f.p_world + Eigen::Vector3d::Constant(radius)),
+                      near);
+    const SurfaceVoxel* best = nullptr;
+    double best_d = std::numeric_limits<double>::infinity();
+    int facing_away = 0;
+    for (const SurfaceVoxel& v : near) {
+      const double d = (v.center_world - f.p_world).norm();
+      if (!v.hasNormal() || d > radius) continue;
+      if (v.n_world.dot(p_base - v.surface_point_world) <= 0.0) {
+        ++facing_away;
+        continue;
+      }
+      if (d < best_d) {
+        best_d = d;
+        best = &v;
+      }
+    }
+    if (best) {
+      f.n_world = best->n_world;
+      f.surface_id = map.resolvePlaneId(best->plane_id);
       if (!stance->feet_world)
-        f.p_world -= v->n_world.dot(f.p_world - v->surface_point_world) * v->n_world;
+        f.p_world -= best->n_world.dot(f.p_world - best->surface_point_world) * best->n_world;
+      f.quality = best->quality;
+    } else if (facing_away > 0) {
+      const Eigen::Vector3d& p = f.p_world;
+      throw InputError(scene.source_file + ": stance '" + stance->name + "': foot " +
+                       toString(kAllLegs[i]) + " at (" + std::to_string(p.x()) + ", " +
+                       std::to_string(p.y()) + ", " + std::to_string(p.z()) + "): the " +
+                       std::to_string(facing_away) + " surface voxel(s) of the map within " +
+                       std::to_string(radius) +
+                       " m all face away from the base (the far side of a plate?); no surface "
+                       "for the foot to stand on");
     } else {
       f.quality = 0.0;
     }

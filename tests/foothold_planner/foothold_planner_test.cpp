@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <memory>
 
+#include "ferroclimb/core/errors.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
 
 namespace ferroclimb {
@@ -229,6 +231,85 @@ TEST(FootholdPlanner, ReportsAGoalNoBodyPoseCanReach) {
   PlanRequest upside = makePlanRequest(w.scene, *w.map, robot(), "", "near");
   upside.goal_normal_world = Eigen::Vector3d::UnitX();  // standing into the wall
   EXPECT_EQ(planner.plan(upside).status, PlanStatus::kInvalidGoal);
+}
+
+std::string vec3(const Eigen::Vector3d& x) {
+  return "[" + std::to_string(x.x()) + ", " + std::to_string(x.y()) + ", " + std::to_string(x.z()) +
+         "]";
+}
+
+// A steel plate `thickness_m` thick, tilted about y, centred at height z_m; the start stance on
+// its top face (nominal feet), one goal there and two under the plate.
+Scene thinPlateScene(double thickness_m, double tilt_deg, double z_m) {
+  const double t = tilt_deg * 3.14159265358979323846 / 180.0;
+  const Eigen::Vector3d n(std::sin(t), 0.0, std::cos(t));
+  const Eigen::Vector3d centre(0.0, 0.0, z_m);
+  const Eigen::Vector3d above = centre + (0.5 * thickness_m + 0.12) * n;
+  const Eigen::Vector3d below = centre - (0.5 * thickness_m + 0.12) * n;
+  const std::string tilt = std::to_string(tilt_deg);
+  const std::string yaml =
+      "format: 1\nname: thin_plate\ndescription: a plate one voxel thick\n"
+      "gravity: [0.0, 0.0, -9.81]\nsolids:\n  - name: plate\n    shape: box\n    center: " +
+      vec3(centre) + "\n    size: [1.6, 1.6, " + std::to_string(thickness_m) +
+      "]\n    rpy_deg: [0.0, " + tilt + ", 0.0]\n    material: steel\nstances:\n  start:\n" +
+      "    base_position: " + vec3(above) + "\n    base_rpy_deg: [0.0, " + tilt + ", 0.0]\n" +
+      "goals:\n  on_top:\n    base_position: " + vec3(above) + "\n    base_normal: " + vec3(n) +
+      "\n    tolerance_m: 0.1\n  under_1:\n    base_position: " + vec3(below) +
+      "\n    base_normal: " + vec3(-n) + "\n    tolerance_m: 0.1\n  under_2:\n" +
+      "    base_position: " + vec3(below) + "\n    base_normal: " + vec3(-n) +
+      "\n    tolerance_m: 0.1\n";
+  return parseScene(yaml, "thin_plate.yaml");
+}
+
+TEST(MakePlanRequest, TakesTheFaceOfAThinPlateThatFacesTheBody) {
+  // 15 mm of steel at 20°: both faces lie within a voxel or two of every foot, and the voxels
+  // holding both keep the lower face (two of the scene's three goals are under the plate). The
+  // nearest voxel gave two feet the lower face's normal.
+  const Scene scene = thinPlateScene(0.015, 20.0, 0.3052);
+  const SceneMesh mesh(scene);
+  const SurfaceMap map = SurfaceMap::fromScene(mesh, robot().adhesion());
+  const PlanRequest request = makePlanRequest(scene, map, robot(), "", "on_top");
+  const Eigen::Vector3d n_top = request.start.T_world_base.linear().col(2);
+  const Eigen::Vector3d p_base = request.start.T_world_base.translation();
+  for (const Foothold& f : request.start.feet) {
+    EXPECT_GT(f.n_world.dot(n_top), 0.99) << "foot normal " << f.n_world.transpose();
+    EXPECT_GT(f.n_world.dot(p_base - f.p_world), 0.1);
+    EXPECT_NEAR(n_top.dot(p_base - f.p_world), 0.12, 0.011);  // on the top face
+    EXPECT_DOUBLE_EQ(f.quality, 1.0);
+  }
+  // The start holds and the checker accepts it on the true plate.
+  FootholdPlannerConfig config;
+  config.time_budget_s = 5.0;
+  FootholdPlanner planner(robot(), map, config);
+  const PlanResult result = planner.plan(request);
+  EXPECT_NE(result.status, PlanStatus::kInvalidStart) << result.message;
+  if (result.status == PlanStatus::kFound)
+    EXPECT_TRUE(checkPlan(mesh, robot(), result.plan, std::nullopt).ok);
+}
+
+TEST(MakePlanRequest, RefusesAStanceWhoseFeetOnlyFindSurfacesFacingAwayFromTheBody) {
+  // The base under a 10 cm plate, the feet given on its top face: no surface near a foot faces
+  // the body.
+  const std::string yaml =
+      "format: 1\nname: wrong_side\ndescription: feet on the far face\n"
+      "gravity: [0.0, 0.0, -9.81]\nsolids:\n  - name: plate\n    shape: box\n"
+      "    center: [0.0, 0.0, -0.05]\n    size: [2.0, 2.0, 0.1]\n    material: steel\n"
+      "stances:\n  start:\n    base_position: [0.0, 0.0, -0.22]\n"
+      "    base_rpy_deg: [180.0, 0.0, 0.0]\n    feet:\n      LF: [0.31, -0.31, 0.0]\n"
+      "      RF: [0.31, 0.31, 0.0]\n      LH: [-0.31, -0.31, 0.0]\n      RH: [-0.31, 0.31, 0.0]\n"
+      "goals:\n  g:\n    base_position: [1.0, 0.0, -0.22]\n    base_normal: [0.0, 0.0, -1.0]\n"
+      "    tolerance_m: 0.1\n";
+  const Scene scene = parseScene(yaml, "wrong_side.yaml");
+  const SceneMesh mesh(scene);
+  const SurfaceMap map = SurfaceMap::fromScene(mesh, robot().adhesion());
+  try {
+    makePlanRequest(scene, map, robot());
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("wrong_side.yaml: stance 'start': foot LF"), std::string::npos) << what;
+    EXPECT_NE(what.find("face away from the base"), std::string::npos) << what;
+  }
 }
 
 TEST(PlanChecker, RejectsAPlanWithAFootOffTheStructureOrTooHeavyAPayload) {
