@@ -23,10 +23,13 @@ std::string readConfig() {
   return s.str();
 }
 
-// Writes `text` as a robot configuration beside a copy of the camera file and returns the
-// InputError message.
+// Writes `text` as a robot configuration and returns the InputError message. Each test has its
+// own folder: ctest runs tests in parallel processes, and a shared file was overwritten by another
+// test between writing and loading.
 std::string loadError(const std::string& text) {
-  const auto dir = std::filesystem::temp_directory_path() / "ferroclimb_robot_model_test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("ferroclimb_robot_model_test_" +
+                    std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
   std::filesystem::create_directories(dir);
   const auto path = dir / "robot.yaml";
   std::ofstream(path) << text;
