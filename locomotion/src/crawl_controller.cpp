@@ -271,8 +271,7 @@ struct CrawlController::Impl {
       // On walls and ceilings three feet keep their magnets on through every swing.
       const int next = p.step + 1;
       if (next < static_cast<int>(plan.steps.size()) && off_sent_step < next &&
-          schedule.groundStance(p.step) && schedule.groundStance(next) &&
-          t >= schedule.magnetOffTime_s(next)) {
+          schedule.groundStep(p.step) && t >= schedule.magnetOffTime_s(next)) {
         const Leg next_leg = plan.steps[next].leg;
         if (next_leg != leg && supportHolds(next_leg, t, true)) {
           commandMagnet(next_leg, false, t);
@@ -311,7 +310,6 @@ struct CrawlController::Impl {
         // magnet's record goes from then, and on the ground (fast steps) the schedule too, so
         // that the persistence is not added to every step.
         const double touched_at_s = t - contact_signal_s + config.tick_period_s;
-        const bool ground_step = schedule.groundStance(p.step) && schedule.groundStance(p.step + 1);
         contact_signal_s = 0.0;
         stance[index(leg)] = true;
         // Pulses that completed before the touchdown may have fired in the air.
@@ -341,7 +339,7 @@ struct CrawlController::Impl {
           commandMagnet(leg, true, t);
           on_sent_step = p.step;
         }
-        schedule.retimePhaseEnd(phase, ground_step ? touched_at_s : t);
+        schedule.retimePhaseEnd(phase, schedule.groundStep(p.step) ? touched_at_s : t);
         ++telemetry.steps_completed;
         ++phase;
         continue;

@@ -100,6 +100,9 @@ class GaitSchedule {
   bool inStance(Leg leg, double t_s) const;
   /// Whether the stance of plan step `step` (stances[step]) is ground rather than wall or ceiling.
   bool groundStance(int step) const;
+  /// Whether plan step `step` goes from a ground stance to a ground stance (the ground gait's
+  /// release during the previous swing and touchdown timing apply to it).
+  bool groundStep(int step) const { return groundStance(step) && groundStance(step + 1); }
 
   /// Moves the end of phase `phase` to `end_s` (it must stay after the phase's start) and every
   /// later phase with it: a late or early touchdown, a held-back lift-off.
