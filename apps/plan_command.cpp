@@ -35,6 +35,7 @@ struct PlanArgs {
   std::string image_3d;
   std::string debug_dir;
   std::string check;
+  std::string trace;
   std::string robot;
   std::string planner = "bitstar";
   double time_budget_s = 10.0;
@@ -156,6 +157,7 @@ void runPlan(const PlanArgs& args) {
   checkOutput("--out", args.out);
   checkOutput("--image", args.image);
   checkOutput("--image-3d", args.image_3d);
+  checkOutput("--trace", args.trace);
   prepareDebugDir(args.debug_dir);
   const RobotModel robot = RobotModel::load(args.robot.empty() ? defaultRobotConfig() : args.robot);
   const std::string scene_file = resolveScene(args.scene);
@@ -174,10 +176,16 @@ void runPlan(const PlanArgs& args) {
   config.seed = args.seed;
   config.stability.payload_kg = args.payload_kg;
   config.stability.safety_factor = args.safety_factor;
+  config.trace = !args.trace.empty();
   FootholdPlanner planner(robot, *map, config);
   const PlanRequest request = makePlanRequest(scene, *map, robot, args.start, args.goal);
   const PlanResult result = planner.plan(request);
   writeTextAtomically(args.out, planJson(result, request, scene_file).dump(2) + "\n");
+  if (!args.trace.empty()) {
+    std::string text;
+    for (const std::string& line : result.trace) text += line + "\n";
+    writeTextAtomically(args.trace, text);
+  }
   if (!args.image.empty()) writePlanImage(args.image, *map, request, result);
   if (!args.image_3d.empty())
     writePlan3dImage(args.image_3d, *map, request, result, mesh.get(), robot.bodySize_m());
@@ -209,6 +217,9 @@ void addPlanCommand(CLI::App& app) {
   cmd->add_option("--debug-dir", args->debug_dir,
                   "folder for one net picture per step (step_000.png, ...), created");
   cmd->add_option("--check", args->check, "re-verify this plan JSON against the true scene");
+  cmd->add_option(
+      "--trace", args->trace,
+      "text file for the foothold search's trace (per stance: lives, shift, candidates)");
   cmd->add_option("--robot", args->robot, "robot configuration (default: config/magnecko.yaml)");
   cmd->add_option("--planner", args->planner, "rrtconnect | rrtstar | prmstar | bitstar");
   cmd->add_option("--time-budget", args->time_budget_s, "seconds for the whole plan");
