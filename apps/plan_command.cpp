@@ -73,6 +73,7 @@ nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::
                      {"stability_margin", s.stability_margin},
                      {"adhesion_margin", s.adhesion_margin},
                      {"tilt_margin_rad", s.tilt_margin_rad}});
+    if (s.swing_clearance_m > 0.0) steps.back()["swing_clearance_m"] = s.swing_clearance_m;
   }
   const bool found = r.status == PlanStatus::kFound;
   nlohmann::json start = poseJson(req.start.T_world_base);

@@ -1,5 +1,6 @@
 #include "plan_json.h"
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -66,6 +67,10 @@ PlanFile readPlanFile(const std::string& path) {
       st.to.surface_id = js.value("surface_id", -1);
       st.to.quality = js.value("quality", 1.0);
       st.T_world_base = pose(js.at("body"), path, "steps.body");
+      st.swing_clearance_m = js.value("swing_clearance_m", 0.0);
+      if (!std::isfinite(st.swing_clearance_m) || st.swing_clearance_m < 0.0 ||
+          st.swing_clearance_m > 0.5)
+        throw InputError(path + ": steps: swing_clearance_m must be in [0, 0.5] m");
       plan.steps.push_back(st);
       PlanStance next = plan.stances.back();
       next.T_world_base = st.T_world_base;
@@ -74,6 +79,9 @@ PlanFile readPlanFile(const std::string& path) {
     }
     plan.T_world_base_final = pose(j.at("final"), path, "final");
     plan.swing_clearance_m = j.value("swing_clearance_m", 0.05);
+    if (!std::isfinite(plan.swing_clearance_m) || plan.swing_clearance_m <= 0.0 ||
+        plan.swing_clearance_m > 0.5)
+      throw InputError(path + ": swing_clearance_m must be in (0, 0.5] m");
     const auto& g = j.at("goal");
     out.goal = PlanGoal{vec(g.at("base_position"), path, "goal.base_position"),
                         vec(g.at("base_normal"), path, "goal.base_normal"),

@@ -264,8 +264,8 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
   // The start stance itself must hold.
   PlanStance start = request.start;
   {
-    const planner_detail::StanceEvaluation ev = im.world.evaluateStance(
-        start, {true, true, true, true}, request.gravity_world, im.stability);
+    const planner_detail::StanceEvaluation ev =
+        im.world.evaluateStart(start, request.gravity_world, im.stability);
     if (!ev.ok) return finish(PlanStatus::kInvalidStart, "start stance: " + ev.reason);
     start.q = ev.q;
   }

@@ -61,7 +61,7 @@ class CrawlSearch {
         arc_(poses.size(), 0.0) {
     for (size_t i = 1; i < poses.size(); ++i) {
       arc_[i] = arc_[i - 1] + (poses[i].translation() - poses[i - 1].translation()).norm() +
-                cfg.heading_radius_m * rotationAngle(poses[i - 1], poses[i]);
+                cfg.search_turn_weight_m_per_rad * rotationAngle(poses[i - 1], poses[i]);
     }
   }
 
@@ -106,12 +106,25 @@ class CrawlSearch {
   }
 
   // The life of foot f of `leg` from pose index j, looked at up to stride_m (IK, limits and tilt
-  // at every pose; a foot reachable to the end of the path never has to move again).
-  Life life(int j, Leg leg, const Foothold& f) const {
+  // at every pose, and the top of the swing's lift in reach, so that the body never goes so far
+  // that the foot can no longer lift; a foot reachable to the end of the path never has to move
+  // again).
+  // With the leg's joint angles q_j at pose j, the leg must also stay on its IK branch and its
+  // segments clear of the structure (what a standing leg needs during the shifts); without, only
+  // reach and tilt are looked at (cheap, for ranking candidates).
+  Life life(int j, Leg leg, const Foothold& f, const Eigen::Vector3d* q_j = nullptr) const {
     Life l;
     int idx = j + 1;
+    Eigen::Vector3d q = q_j ? *q_j : Eigen::Vector3d::Zero();
     for (; idx <= last_ && arc_[idx] - arc_[j] <= cfg_.stride_m; ++idx) {
-      if (!world_.legReachable(poses_[idx], leg, f)) break;
+      if (q_j) {
+        const LegEvaluation le = world_.legAt(poses_[idx], leg, f, &q);
+        if (!le.ok) break;
+        q = le.q;
+      } else if (!world_.legReachable(poses_[idx], leg, f)) {
+        break;
+      }
+      if (!world_.liftReachable(poses_[idx], leg, f)) break;
       l.arc_m = arc_[idx] - arc_[j];
     }
     l.to_end = idx > last_ && endsOnGoalSurface(f);
@@ -160,7 +173,7 @@ class CrawlSearch {
     std::array<Life, kNumLegs> lives;
     double min_life = std::numeric_limits<double>::infinity();
     for (int i = 0; i < kNumLegs; ++i) {
-      lives[i] = life(s, kAllLegs[i], cur.feet[i]);
+      lives[i] = life(s, kAllLegs[i], cur.feet[i], &cur.q[i]);
       min_life = std::min(
           min_life, lives[i].to_end ? std::numeric_limits<double>::infinity() : lives[i].arc_m);
     }
@@ -259,7 +272,7 @@ class CrawlSearch {
     // their distance to the leg's nominal foot landing_lookahead_m further on and their lateral
     // offset. Only reachability is tested for all of them; collisions, the swing and the new
     // stance for the best few.
-    const Life life_cur = life(j, leg, cur.feet[li]);
+    const Life life_cur = life(j, leg, cur.feet[li], &shift_ev.q[li]);
     const Eigen::Vector3d target =
         poses_[indexAt(arc_[j] + cfg_.landing_lookahead_m)] * nominal_[li];
     const Eigen::Vector3d nominal_now = T * nominal_[li];
@@ -277,6 +290,7 @@ class CrawlSearch {
       double life;
       Foothold f;
       Eigen::Vector3d q;
+      double clearance_m = 0.0;  ///< the swing's lift, once checked
     };
     std::vector<Scored> scored;
     int reachable = 0;
@@ -308,7 +322,7 @@ class CrawlSearch {
       const double value = lifeValue(l);
       scored.push_back(
           {value - 0.5 * lateral - 0.1 * (p - target).norm() + 0.05 * le.tilt_margin_rad, value, f,
-           le.q});
+           le.q, 0.0});
     }
     std::sort(scored.begin(), scored.end(),
               [](const Scored& a, const Scored& b) { return a.score > b.score; });
@@ -329,6 +343,9 @@ class CrawlSearch {
     // Footholds whose stance holds with less than the preferred margins wait until no better one
     // is left.
     std::vector<std::pair<const Scored*, StanceEvaluation>> deferred;
+    // Footholds whose leg would hit the structure (or jump branch) before the life it was ranked
+    // by: after the others, by their shorter life.
+    std::vector<std::pair<const Scored*, StanceEvaluation>> shortened;
     bool done = false;
     // Takes the step and searches on; false when the search must stop.
     auto take = [&](const Scored& c, const StanceEvaluation& st) -> bool {
@@ -350,6 +367,7 @@ class CrawlSearch {
       ps.adhesion_margin =
           std::min({shift_ev.adhesion_margin, swing_ev.adhesion_margin, st.adhesion_margin});
       ps.tilt_margin_rad = std::min({shift_ev.tilt_margin_rad, st.tilt_margin_rad});
+      if (c.clearance_m > cfg_.swing_clearance_m) ps.swing_clearance_m = c.clearance_m;
       out_.plan.steps.push_back(ps);
       out_.plan.stances.push_back(after);
       if (cfg_.trace)
@@ -371,10 +389,12 @@ class CrawlSearch {
       return false;
     };
     int checked = 0;
-    for (const Scored& c : scored) {
+    for (Scored& c : scored) {
       if (tried >= cfg_.search_branching) break;
       // Enough alternatives that hold, none with the preferred margins so far: take those.
-      if (static_cast<int>(deferred.size()) >= cfg_.search_branching && checked >= 20) break;
+      if (static_cast<int>(deferred.size() + shortened.size()) >= cfg_.search_branching &&
+          checked >= 20)
+        break;
       ++checked;
       const Foothold& f = c.f;
       const Eigen::Vector3d& p = f.p_world;
@@ -385,11 +405,20 @@ class CrawlSearch {
         ++failed[static_cast<int>(RejectReason::kCollision)];
         continue;
       }
-      if (const auto problem = world_.swingProblem(T, leg, cur.feet[li], f)) {
+      // The swing at the plan's clearance, else lifted higher over what it hits.
+      double clearance = cfg_.swing_clearance_m;
+      auto problem = world_.swingProblem(T, leg, cur.feet[li], f, clearance);
+      while (problem == RejectReason::kCollision &&
+             clearance + cfg_.swing_clearance_step_m <= cfg_.max_swing_clearance_m + 1e-9) {
+        clearance += cfg_.swing_clearance_step_m;
+        problem = world_.swingProblem(T, leg, cur.feet[li], f, clearance);
+      }
+      if (problem) {
         reject(leg, step, p, *problem);
         ++failed[static_cast<int>(*problem)];
         continue;
       }
+      c.clearance_m = clearance;
       PlanStance after = cur;
       after.T_world_base = T;
       after.feet[li] = f;
@@ -404,16 +433,35 @@ class CrawlSearch {
         ++failed[static_cast<int>(st.failure)];
         continue;
       }
+      // The life ranked on was reach and tilt only; standing there the leg must also keep its
+      // branch and clear the structure while the body moves on. A foothold whose leg would soon
+      // hit the structure waits behind those that live as long as ranked.
+      const Life full = life(j, leg, f, &st.q[li]);
+      if (!full.to_end && full.arc_m < life_cur.arc_m + cfg_.min_step_m) {
+        reject(leg, step, p, RejectReason::kCollision);
+        ++failed[static_cast<int>(RejectReason::kCollision)];
+        continue;
+      }
+      if (lifeValue(full) < c.life - 0.02) {
+        c.score -= c.life - lifeValue(full);
+        c.life = lifeValue(full);
+        shortened.emplace_back(&c, st);
+        continue;
+      }
       if (!comfortable(st)) {
         deferred.emplace_back(&c, st);
         continue;
       }
       if (!take(c, st)) return done;
     }
-    for (const auto& [c, st] : deferred) {
-      if (tried >= cfg_.search_branching) break;
-      if (nearTaken(c->f.p_world)) continue;
-      if (!take(*c, st)) return done;
+    std::stable_sort(shortened.begin(), shortened.end(),
+                     [](const auto& a, const auto& b) { return a.first->score > b.first->score; });
+    for (const auto* list : {&deferred, &shortened}) {
+      for (const auto& [c, st] : *list) {
+        if (tried >= cfg_.search_branching) break;
+        if (nearTaken(c->f.p_world)) continue;
+        if (!take(*c, st)) return done;
+      }
     }
     if (tried == 0) {
       last_failure_ = "leg " + toString(leg) + ": no foothold that makes progress";

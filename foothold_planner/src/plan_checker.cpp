@@ -224,7 +224,7 @@ class Checker {
       std::array<bool, kNumLegs> three = {true, true, true, true};
       three[index(s.leg)] = false;
       support(ki, s.T_world_base, st[k].feet, three, q_prev, gravity);
-      swing(ki, s, plan.swing_clearance_m);
+      swing(ki, s, plan.swingClearance_m(s));
       q_prev[index(s.leg)].reset();  // the swing leg comes down on whatever branch fits
       support(ki, s.T_world_base, st[k + 1].feet, {true, true, true, true}, q_prev, gravity);
     }

@@ -114,6 +114,12 @@ bool MapWorld::legReachable(const Eigen::Isometry3d& T, Leg leg, const Foothold&
   return false;
 }
 
+bool MapWorld::liftReachable(const Eigen::Isometry3d& T, Leg leg, const Foothold& f) const {
+  const double up = robot_.legGeometry().foot_length_m + config_.swing_clearance_m;
+  return robot_.leg(leg).inverse(T.inverse() * (f.p_world + up * f.n_world)).status ==
+         IkStatus::kOk;
+}
+
 bool MapWorld::bodyFree(const Eigen::Isometry3d& T) const {
   return map_.boxFree(
       T, robot_.bodySize_m() + Eigen::Vector3d::Constant(2 * config_.body_clearance_m));
@@ -124,6 +130,21 @@ StanceEvaluation MapWorld::evaluateStance(const PlanStance& stance,
                                           const Eigen::Vector3d& gravity_world,
                                           const StaticStabilityChecker& stability,
                                           const std::array<bool, kNumLegs>& continuous) const {
+  return evaluate(stance, support, gravity_world, stability, continuous, true);
+}
+
+StanceEvaluation MapWorld::evaluateStart(const PlanStance& stance,
+                                         const Eigen::Vector3d& gravity_world,
+                                         const StaticStabilityChecker& stability) const {
+  return evaluate(stance, {true, true, true, true}, gravity_world, stability, {}, false);
+}
+
+StanceEvaluation MapWorld::evaluate(const PlanStance& stance,
+                                    const std::array<bool, kNumLegs>& support,
+                                    const Eigen::Vector3d& gravity_world,
+                                    const StaticStabilityChecker& stability,
+                                    const std::array<bool, kNumLegs>& continuous,
+                                    bool margin_floors) const {
   StanceEvaluation ev;
   ev.q = stance.q;
   ev.tilt_margin_rad = std::numeric_limits<double>::infinity();
@@ -140,6 +161,7 @@ StanceEvaluation MapWorld::evaluateStance(const PlanStance& stance,
                                     continuous[i] ? &stance.q[i] : nullptr);
     if (!leg.ok) {
       ev.failure = leg.reason;
+      ev.failed_leg = i;
       ev.reason = "leg " + toString(kAllLegs[i]) + ": " + toString(leg.reason);
       return ev;
     }
@@ -150,10 +172,13 @@ StanceEvaluation MapWorld::evaluateStance(const PlanStance& stance,
       stability.evaluate(stance.T_world_base, ev.q, contacts, support, gravity_world);
   ev.stability_margin = f.stability_margin;
   ev.adhesion_margin = f.adhesion_margin;
-  if (!f.feasible || f.stability_margin < config_.min_stability_margin) {
+  const bool below_floors = margin_floors && (f.stability_margin < config_.min_stability_margin ||
+                                              f.adhesion_margin < config_.min_adhesion_margin);
+  if (!f.feasible || below_floors) {
     ev.failure = RejectReason::kForce;
-    ev.reason = "no static force distribution (" + toString(f.failure) + ", margin " +
-                std::to_string(f.stability_margin) + ")";
+    ev.reason = !f.feasible ? "no static force distribution (" + toString(f.failure) + ")"
+                            : "margins too small (stability " + std::to_string(f.stability_margin) +
+                                  ", adhesion " + std::to_string(f.adhesion_margin) + ")";
     return ev;
   }
   ev.ok = true;
@@ -179,7 +204,11 @@ StanceEvaluation MapWorld::evaluateShift(const Eigen::Isometry3d& a, const Eigen
     s.T_world_base = interpolateBodyPose(a, b, static_cast<double>(k) / n);
     const StanceEvaluation ev =
         evaluateStance(s, {true, true, true, true}, gravity_world, stability, kAllContinuous);
-    if (!ev.ok) return ev;
+    if (!ev.ok) {
+      StanceEvaluation failed = ev;
+      failed.passed_fraction = static_cast<double>(k - 1) / n;
+      return failed;
+    }
     s.q = ev.q;
     worst.q = ev.q;
     worst.stability_margin = std::min(worst.stability_margin, ev.stability_margin);
@@ -190,9 +219,10 @@ StanceEvaluation MapWorld::evaluateShift(const Eigen::Isometry3d& a, const Eigen
 }
 
 std::optional<RejectReason> MapWorld::swingProblem(const Eigen::Isometry3d& T, Leg leg,
-                                                   const Foothold& from, const Foothold& to) const {
+                                                   const Foothold& from, const Foothold& to,
+                                                   double clearance_m) const {
   const double L = robot_.legGeometry().foot_length_m;
-  const double h = config_.swing_clearance_m;
+  const double h = clearance_m;
   const Eigen::Vector3d a0 = from.p_world + L * from.n_world;
   const Eigen::Vector3d a1 = a0 + h * from.n_world;
   const Eigen::Vector3d b0 = to.p_world + L * to.n_world;

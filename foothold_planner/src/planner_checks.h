@@ -22,6 +22,9 @@ struct StanceEvaluation {
   bool ok = false;
   RejectReason failure = RejectReason::kUnreachable;
   std::string reason;
+  int failed_leg = -1;  ///< index of the leg that failed, if a leg did
+  /// Shifts: the fraction of the shift that passed before the failure.
+  double passed_fraction = 1.0;
   std::array<Eigen::Vector3d, kNumLegs> q{};
   double stability_margin = 0.0;
   double adhesion_margin = 0.0;
@@ -47,6 +50,9 @@ class MapWorld {
   bool legFree(const Eigen::Isometry3d& T_world_base, Leg leg, const Eigen::Vector3d& q) const;
   /// IK and tilt only (no collision): for looking ahead along the path.
   bool legReachable(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f) const;
+  /// The top of a swing's lift off `f` (the ankle swing_clearance_m further along f's normal)
+  /// reachable: a foot whose lift is out of reach cannot start its swing.
+  bool liftReachable(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f) const;
   bool bodyFree(const Eigen::Isometry3d& T_world_base) const;
   /// Every supporting leg, the body and static force feasibility of the supporting feet (legs not
   /// in support keep the joint angles in stance.q for the mass distribution). Legs marked
@@ -56,17 +62,26 @@ class MapWorld {
                                   const Eigen::Vector3d& gravity_world,
                                   const StaticStabilityChecker& stability,
                                   const std::array<bool, kNumLegs>& continuous = {}) const;
+  /// A stance the robot already stands in (the start): it must hold, with no margin floors.
+  StanceEvaluation evaluateStart(const PlanStance& stance, const Eigen::Vector3d& gravity_world,
+                                 const StaticStabilityChecker& stability) const;
   /// The straight body shift from `a` to `b` with the four feet of `feet` down, checked every
   /// 1 cm / 2° (the checker's sampling). The result's margins are the worst over the shift.
   StanceEvaluation evaluateShift(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                                  const PlanStance& feet, const Eigen::Vector3d& gravity_world,
                                  const StaticStabilityChecker& stability) const;
   /// The swing of `leg` from `from` to `to` with the body still at T_world_base: lift along the
-  /// old normal, straight across, down along the new normal; reachable and free.
+  /// old normal by `clearance_m`, straight across, down along the new normal; reachable and free.
   std::optional<RejectReason> swingProblem(const Eigen::Isometry3d& T_world_base, Leg leg,
-                                           const Foothold& from, const Foothold& to) const;
+                                           const Foothold& from, const Foothold& to,
+                                           double clearance_m) const;
 
  private:
+  StanceEvaluation evaluate(const PlanStance& stance, const std::array<bool, kNumLegs>& support,
+                            const Eigen::Vector3d& gravity_world,
+                            const StaticStabilityChecker& stability,
+                            const std::array<bool, kNumLegs>& continuous, bool margin_floors) const;
+
   const RobotModel& robot_;
   const SurfaceMap& map_;
   const FootholdPlannerConfig& config_;

@@ -69,7 +69,7 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
     t += swing_s;
     swings_.emplace_back(
         ankleOf(step.from, foot_length_m_), step.from.n_world, ankleOf(step.to, foot_length_m_),
-        step.to.n_world, plan_.swing_clearance_m, swing_s,
+        step.to.n_world, plan_.swingClearance_m(step), swing_s,
         ground ? SwingTiming::kTrapezoidArcLength : SwingTiming::kMinJerkParameter);
   }
   const Eigen::Isometry3d& last =

@@ -57,5 +57,23 @@ TEST_F(PlanCli, PictureIntoAMissingFolderIsBadInput) {
                  path("missing/view.png"));
 }
 
+TEST_F(PlanCli, WritesTheSearchTraceAndRefusesAMalformedSwingClearance) {
+  const Result r = run("plan --scene wall --goal near --out " + path("plan.json") + " --trace " +
+                       path("trace.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string trace = read(path("trace.txt"));
+  EXPECT_NE(trace.find("body path 1"), std::string::npos) << trace.substr(0, 200);
+  EXPECT_NE(trace.find("stance 0 at 0 m"), std::string::npos) << trace.substr(0, 200);
+  auto plan = nlohmann::json::parse(read(path("plan.json")));
+  ASSERT_FALSE(plan["steps"].empty());
+  ASSERT_EQ(run("plan --check " + path("plan.json")).exit_code, 0);
+  plan["steps"][0]["swing_clearance_m"] = -0.1;
+  write(path("bad.json"), plan.dump());
+  expectBadInput("plan --check " + path("bad.json"), "swing_clearance_m");
+  expectBadInput("plan --scene wall --goal near --out " + path("p2.json") + " --trace " +
+                     path("missing/trace.txt"),
+                 path("missing/trace.txt"));
+}
+
 }  // namespace
 }  // namespace ferroclimb::test

@@ -340,5 +340,44 @@ TEST(PlanChecker, RejectsAPlanWithAFootOffTheStructureOrTooHeavyAPayload) {
   EXPECT_FALSE(checkPlan(*w.mesh, robot(), broken, std::nullopt).ok);
 }
 
+TEST(FootholdPlanner, LiftsASwingHigherToStepOverABar) {
+  // A 60 mm flat bar across a steel floor, between the start and the goal: a swing at the plan's
+  // 5 cm clearance hits it, so the steps that cross it lift higher, and the checker (which
+  // follows each step's clearance) accepts the plan.
+  const std::string yaml =
+      "format: 1\nname: one_bar\ndescription: a 60 mm bar across a floor\n"
+      "gravity: [0.0, 0.0, -9.81]\nsolids:\n  - name: floor\n    shape: box\n"
+      "    center: [0.5, 0.0, -0.01]\n    size: [3.0, 1.6, 0.02]\n    material: steel\n"
+      "  - name: bar\n    shape: box\n    center: [0.55, 0.0, 0.03]\n    size: [0.012, 1.6, 0.06]\n"
+      "    material: steel\nstances:\n  start:\n    base_position: [0.0, 0.0, 0.12]\n"
+      "    base_rpy_deg: [0.0, 0.0, 0.0]\ngoals:\n  across:\n    base_position: [1.1, 0.0, 0.12]\n"
+      "    base_normal: [0.0, 0.0, 1.0]\n    tolerance_m: 0.1\n";
+  const Scene scene = parseScene(yaml, "one_bar.yaml");
+  const SceneMesh mesh(scene);
+  const SurfaceMap map = SurfaceMap::fromScene(mesh, robot().adhesion());
+  FootholdPlannerConfig config;
+  config.time_budget_s = 20.0;
+  config.body_path_refine_s = 0.0;
+  FootholdPlanner planner(robot(), map, config);
+  const PlanRequest request = makePlanRequest(scene, map, robot(), "", "across");
+  const PlanResult result = planner.plan(request);
+  ASSERT_EQ(result.status, PlanStatus::kFound) << result.message;
+  int lifted = 0;
+  for (const PlanStep& s : result.plan.steps) {
+    if (s.swing_clearance_m == 0.0) continue;
+    ++lifted;
+    EXPECT_GT(s.swing_clearance_m, config.swing_clearance_m);
+    EXPECT_LE(s.swing_clearance_m, config.max_swing_clearance_m + 1e-9);
+    EXPECT_DOUBLE_EQ(result.plan.swingClearance_m(s), s.swing_clearance_m);
+  }
+  EXPECT_GE(lifted, 1);
+  const PlanCheckReport check = checkPlan(mesh, robot(), result.plan, std::nullopt);
+  EXPECT_TRUE(check.ok) << check.summary();
+  // At the plan's clearance alone the same plan's lifted swings go through the bar.
+  FootholdPlan flat = result.plan;
+  for (PlanStep& s : flat.steps) s.swing_clearance_m = 0.0;
+  EXPECT_FALSE(checkPlan(mesh, robot(), flat, std::nullopt).ok);
+}
+
 }  // namespace
 }  // namespace ferroclimb

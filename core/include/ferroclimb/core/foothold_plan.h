@@ -10,8 +10,9 @@
 // the same way, to T_world_base_final.
 //
 // Swing. The ankle centre (foot_length_m above the magnet face along the surface normal) lifts
-// along the old normal by swing_clearance_m, moves straight to swing_clearance_m above the new
-// ankle position along the new normal, and comes down along it.
+// along the old normal by the step's clearance (swingClearance_m(): the step's own, or the plan's
+// swing_clearance_m), moves straight to that clearance above the new ankle position along the new
+// normal, and comes down along it.
 
 #include <Eigen/Geometry>
 #include <array>
@@ -50,6 +51,9 @@ struct PlanStep {
   double adhesion_margin = 0.0;
   /// Smallest angle left to the ankle tilt limit at touchdown and over the stance feet, rad.
   double tilt_margin_rad = 0.0;
+  /// This swing's lift when it must clear more than the plan's swing_clearance_m (a rib, a
+  /// flange); 0: the plan's.
+  double swing_clearance_m = 0.0;
 };
 
 struct FootholdPlan {
@@ -60,6 +64,10 @@ struct FootholdPlan {
   /// The body path the steps follow (for drawing and replanning), world frame.
   std::vector<Eigen::Isometry3d> body_path_world;
 
+  /// The lift of a step's swing: its own clearance, else the plan's.
+  double swingClearance_m(const PlanStep& step) const {
+    return step.swing_clearance_m > 0.0 ? step.swing_clearance_m : swing_clearance_m;
+  }
   /// Minima over the steps (0 for a plan without steps).
   double minStabilityMargin() const;
   double minAdhesionMargin() const;

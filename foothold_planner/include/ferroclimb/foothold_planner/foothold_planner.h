@@ -76,6 +76,11 @@ struct FootholdPlannerConfig {
   int leg_search_samples = 40;
   // Footholds.
   double path_step_m = 0.02;
+  /// The foothold search measures the way along the body path as translation plus this many
+  /// metres per radian of body rotation (lives, shifts, strides): a corner's 90° turn counts
+  /// 0.16 m, not the body path metric's heading_radius_m (0.47 m), which cut the strides and
+  /// shifts around corners short.
+  double search_turn_weight_m_per_rad = 0.1;
   double stride_m = 0.55;  ///< longest foot life looked for (how far ahead the crawl looks)
   /// Feet land nearest to their nominal place this far further along the path.
   double landing_lookahead_m = 0.12;
@@ -86,6 +91,10 @@ struct FootholdPlannerConfig {
   double candidate_radius_m = 0.25;
   double min_step_m = 0.03;
   double swing_clearance_m = 0.05;
+  /// A swing whose lift at swing_clearance_m would hit the structure (a rib, a weld seam, a
+  /// flange) is tried again lifted by swing_clearance_step_m more, up to this.
+  double max_swing_clearance_m = 0.14;
+  double swing_clearance_step_m = 0.03;
   double min_quality = 0.05;  ///< candidate footholds of lower adhesion quality are rejected
   /// Largest joint change between two checks of a standing leg (more: an IK branch switch).
   double max_joint_jump_rad = 0.3;
@@ -99,6 +108,9 @@ struct FootholdPlannerConfig {
   /// Stances with a smaller stability margin (static_stability.h) are refused: feasible is not
   /// enough to plan on.
   double min_stability_margin = 0.05;
+  /// Likewise for the adhesion margin (the magnets' pull already counts only capacity ÷ safety
+  /// factor; this keeps the worst pull a little below that).
+  double min_adhesion_margin = 0.05;
   /// Body shifts and footholds whose stability and adhesion margins both reach this are taken
   /// before those that only reach the minimum (the furthest shift with these margins, then the
   /// furthest feasible one).
