@@ -300,12 +300,15 @@ int runPlannerBench(const std::vector<std::string>& args) {
   if (!o.out.empty()) {
     std::error_code ec;
     fs::create_directories(fs::path(o.out) / "variants", ec);
+    if (!ec) fs::create_directories(fs::path(o.out) / "traces", ec);
     if (ec) throw InputError(o.out + ": cannot create the output folder (" + ec.message() + ")");
   }
 
   FootholdPlannerConfig ours_config;
   ours_config.planner = o.planner;
   ours_config.time_budget_s = o.time_budget_s;
+  // With --out, the search trace of every plan of ours that fails goes to DIR/traces/.
+  ours_config.trace = !o.out.empty();
   HeuristicPlannerConfig heuristic_config;
   std::vector<std::pair<std::string, PlanFunction>> planners;
   planners.emplace_back("ours",
@@ -348,6 +351,12 @@ int runPlannerBench(const std::vector<std::string>& args) {
         const PlanResult r = plan(robot, map, request);
         const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
         const Attempt a = judge(r, wall_s, mesh, robot, goal, ours_config.stability);
+        if (!r.trace.empty() && v.feasible && !(a.status == PlanStatus::kFound && a.check_ok)) {
+          std::string text = toString(r.status) + ": " + r.message + "\n";
+          for (const std::string& line : r.trace) text += line + "\n";
+          writeTextAtomically(
+              (fs::path(o.out) / "traces" / (v.scene.name + "_" + name + ".txt")).string(), text);
+        }
         tallies[family][name].add(a, v.feasible);
         totals[name].add(a, v.feasible);
         if (v.concave_transitions > 0) corner_totals[name].add(a, v.feasible);

@@ -81,6 +81,11 @@ class CrawlSearch {
     const int pct = static_cast<int>(100.0 * best_progress_ / std::max(1e-9, arc_[last_]));
     if (out_.out_of_time) {
       out_.reason = "time budget spent; got " + std::to_string(pct) + " % along the body path";
+    } else if (stalled_) {
+      out_.reason = "the search stalled (" + std::to_string(cfg_.max_stalled_expansions) +
+                    " stances expanded without getting further); got " +
+                    std::to_string(best_steps_) + " steps, " + std::to_string(pct) +
+                    " % along the body path (last: " + last_failure_ + ")";
     } else {
       out_.reason = "no step sequence found (" + std::to_string(out_.stats.expansions) +
                     " stances expanded); got " + std::to_string(best_steps_) + " steps, " +
@@ -90,6 +95,10 @@ class CrawlSearch {
   }
 
  private:
+  // The search stops on this path: out of time, out of expansions, or stalled.
+  bool halted() const {
+    return out_.out_of_time || stalled_ || out_.stats.expansions > cfg_.max_search_expansions;
+  }
   double elapsed() const {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
   }
@@ -145,6 +154,7 @@ class CrawlSearch {
 
   bool search(const PlanStance& cur, int s, int last_leg) {
     const int step = static_cast<int>(out_.plan.steps.size());
+    if (arc_[s] > best_progress_) last_progress_expansion_ = out_.stats.expansions;
     if (arc_[s] > best_progress_ || (arc_[s] == best_progress_ && step > best_steps_)) {
       best_progress_ = arc_[s];
       best_steps_ = step;
@@ -156,6 +166,10 @@ class CrawlSearch {
     }
     if (step >= cfg_.max_steps || ++out_.stats.expansions > cfg_.max_search_expansions)
       return false;
+    if (out_.stats.expansions - last_progress_expansion_ > cfg_.max_stalled_expansions) {
+      stalled_ = true;  // backtracking on this path has stopped paying: try another one
+      return false;
+    }
     // Done when the body can shift to the end of the path with the feet where they are.
     const bool feet_on_goal_surface = std::all_of(
         cur.feet.begin(), cur.feet.end(), [&](const Foothold& f) { return endsOnGoalSurface(f); });
@@ -204,7 +218,7 @@ class CrawlSearch {
         bool stepped = false;
         int j_used = -1;
         if (tryLeg(cur, s, leg, cap, stepped, j_used)) return true;
-        if (out_.out_of_time || out_.stats.expansions > cfg_.max_search_expansions) return false;
+        if (halted()) return false;
         if (stepped || j_used <= s) break;
         cap = attempt == 0 ? s + (j_used - s) / 2 : s;
       }
@@ -379,7 +393,7 @@ class CrawlSearch {
       }
       out_.plan.steps.pop_back();
       out_.plan.stances.pop_back();
-      return !(out_.out_of_time || out_.stats.expansions > cfg_.max_search_expansions);
+      return !halted();
     };
     auto nearTaken = [&](const Eigen::Vector3d& p) {
       // Alternatives should differ: skip footholds next to one already tried.
@@ -494,6 +508,8 @@ class CrawlSearch {
   double best_progress_ = 0.0;
   int best_steps_ = 0;
   int recorded_ = 0;
+  int last_progress_expansion_ = 0;
+  bool stalled_ = false;
   std::string last_failure_ = "no leg can step";
 };
 

@@ -103,6 +103,9 @@ struct FootholdPlannerConfig {
   /// expanded per body path.
   int search_branching = 2;
   int max_search_expansions = 150;
+  /// A body path is given up (and another planned) after this many stances expanded without
+  /// getting further along it than before.
+  int max_stalled_expansions = 50;
   /// Goal: body within the goal's tolerance and its z axis within this angle of the goal normal.
   double goal_normal_tolerance_deg = 20.0;
   /// Stances with a smaller stability margin (static_stability.h) are refused: feasible is not
