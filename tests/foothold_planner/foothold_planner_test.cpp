@@ -379,5 +379,19 @@ TEST(FootholdPlanner, LiftsASwingHigherToStepOverABar) {
   EXPECT_FALSE(checkPlan(mesh, robot(), flat, std::nullopt).ok);
 }
 
+TEST(FootholdPlanner, GivesUpABodyPathOnWhichTheSearchStallsAndPlansAnother) {
+  // With no expansion allowed without progress, every crawl stalls at once: each body path is
+  // given up (not searched until the budget is spent) and the next one planned.
+  FootholdPlannerConfig config;
+  config.max_stalled_expansions = 0;
+  config.max_body_paths = 3;
+  config.time_budget_s = 20.0;
+  const Outcome o = planAndCheck("wall", "near", config);
+  EXPECT_EQ(o.result.status, PlanStatus::kNoPath);
+  EXPECT_EQ(o.result.body_paths, 3);
+  EXPECT_NE(o.result.message.find("stalled"), std::string::npos) << o.result.message;
+  EXPECT_LT(o.result.planning_time_s, config.time_budget_s);
+}
+
 }  // namespace
 }  // namespace ferroclimb
