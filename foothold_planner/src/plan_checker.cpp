@@ -197,6 +197,11 @@ class Checker {
                 "swing of " + toString(s.leg) + ": ankle at " + fmt(x) + " " + toString(ik.status));
           return false;
         }
+        if (!legClear(s.T_world_base, s.leg, ik.q)) {
+          issue(step, "swing of " + toString(s.leg) + ": with the ankle at " + fmt(x) +
+                          " the leg hits the structure");
+          return false;
+        }
       }
     }
     const Eigen::Vector3d fa = s.from.p_world + clearance * s.from.n_world.normalized();

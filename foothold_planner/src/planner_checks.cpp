@@ -241,7 +241,10 @@ std::optional<RejectReason> MapWorld::swingProblem(const Eigen::Isometry3d& T, L
     const int n = std::max(1, static_cast<int>(std::ceil((q - p).norm() / 0.01)));
     for (int k = 0; k <= n; ++k) {
       const Eigen::Vector3d x = p + (q - p) * (static_cast<double>(k) / n);
-      if (kin.inverse(Tinv * x).status != IkStatus::kOk) return RejectReason::kUnreachable;
+      const IkResult ik = kin.inverse(Tinv * x);
+      if (ik.status != IkStatus::kOk) return RejectReason::kUnreachable;
+      // The leg's links clear the structure too (a knee swung into the wall of a corner).
+      if (!legFree(T, leg, ik.q)) return RejectReason::kCollision;
     }
   }
   return std::nullopt;
