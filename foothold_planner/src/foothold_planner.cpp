@@ -87,6 +87,9 @@ struct FootholdPlanner::Impl {
   SurfacePatchIndex patches;
   planner_detail::MapWorld world;
   std::array<Eigen::Vector3d, kNumLegs> nominal_feet_base;
+  /// Half the smaller span of the nominal stance (0.31 m): the scale against which a patch counts
+  /// as a surface the body can stand over (normalField()).
+  double footprint_half_span_m = 0.0;
 
   Impl(const RobotModel& r, const SurfaceMap& m, const FootholdPlannerConfig& c)
       : robot(r),
@@ -95,9 +98,19 @@ struct FootholdPlanner::Impl {
         stability(r, c.stability),
         patches(m.extractPatches()),
         world(r, m, config),
-        nominal_feet_base(r.nominalFeet_base()) {}
+        nominal_feet_base(r.nominalFeet_base()) {
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
+    for (const Eigen::Vector3d& f : nominal_feet_base) {
+      lo = lo.cwiseMin(f.head<2>());
+      hi = hi.cwiseMax(f.head<2>());
+    }
+    footprint_half_span_m = std::max(0.05, 0.5 * (hi - lo).minCoeff());
+  }
 
-  // n(p), and the distance from p to the nearest surface patch in `nearest_m` when given.
+  // n(p), and the distance from p to the nearest surface patch in `nearest_m` when given. A patch
+  // weighs (R − d)² · s, s = min(1, a / footprint_half_span_m)² for a patch whose outline's smaller
+  // extent is a: a face much narrower than the body's footprint (a 60 mm rib's side, s ≈ 0.04)
+  // does not steer the body the way a wall does; walls, floors and a cylinder's facets have s = 1.
   std::optional<Eigen::Vector3d> normalField(const Eigen::Vector3d& p,
                                              double* nearest_m = nullptr) const {
     thread_local std::vector<PatchPoint> near;
@@ -107,7 +120,8 @@ struct FootholdPlanner::Impl {
     if (nearest_m) *nearest_m = std::numeric_limits<double>::infinity();
     for (const PatchPoint& pp : near) {
       if (nearest_m) *nearest_m = std::min(*nearest_m, pp.distance_m);
-      const double w = (R - pp.distance_m) * (R - pp.distance_m);
+      const double s = std::min(1.0, pp.patch->minor_extent_m / footprint_half_span_m);
+      const double w = (R - pp.distance_m) * (R - pp.distance_m) * s * s;
       n += w * pp.patch->n_world;
     }
     if (n.norm() < 1e-9) return std::nullopt;

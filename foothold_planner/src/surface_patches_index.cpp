@@ -1,5 +1,6 @@
 #include "surface_patches_index.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace ferroclimb::planner_detail {
@@ -35,6 +36,33 @@ Eigen::Vector2d closestOnBoundary(const std::vector<Eigen::Vector2d>& poly,
   return best;
 }
 
+// √(12 λ_min) of the second moments of the polygon's area about its centroid: a w × l rectangle's
+// min(w, l).
+double minorExtent(const std::vector<Eigen::Vector2d>& poly) {
+  double a = 0.0, cx = 0.0, cy = 0.0, ixx = 0.0, iyy = 0.0, ixy = 0.0;
+  for (size_t i = 0, n = poly.size(); i < n; ++i) {
+    const Eigen::Vector2d& p = poly[i];
+    const Eigen::Vector2d& q = poly[(i + 1) % n];
+    const double c = p.x() * q.y() - q.x() * p.y();
+    a += c;
+    cx += (p.x() + q.x()) * c;
+    cy += (p.y() + q.y()) * c;
+    ixx += (p.x() * p.x() + p.x() * q.x() + q.x() * q.x()) * c;
+    iyy += (p.y() * p.y() + p.y() * q.y() + q.y() * q.y()) * c;
+    ixy += (p.x() * q.y() + 2.0 * p.x() * p.y() + 2.0 * q.x() * q.y() + q.x() * p.y()) * c;
+  }
+  a *= 0.5;
+  if (std::abs(a) < 1e-12) return 0.0;
+  cx /= 6.0 * a;
+  cy /= 6.0 * a;
+  const double sxx = ixx / (12.0 * a) - cx * cx;
+  const double syy = iyy / (12.0 * a) - cy * cy;
+  const double sxy = ixy / (24.0 * a) - cx * cy;
+  const double mid = 0.5 * (sxx + syy);
+  const double lambda_min = mid - std::sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
+  return std::sqrt(12.0 * std::max(0.0, lambda_min));
+}
+
 }  // namespace
 
 SurfacePatchIndex::SurfacePatchIndex(const std::vector<SurfacePatch>& patches) {
@@ -55,6 +83,8 @@ SurfacePatchIndex::SurfacePatchIndex(const std::vector<SurfacePatch>& patches) {
       p.bounds_world.extend(b);
     }
     p.quality = sp.mean_quality;
+    p.minor_extent_m = minorExtent(p.boundary);
+    p.facet = sp.facet;
     patches_.push_back(std::move(p));
   }
 }

@@ -18,6 +18,10 @@ struct IndexedPatch {
   std::vector<Eigen::Vector2d> boundary;  ///< in (u, v)
   Eigen::AlignedBox3d bounds_world;
   double quality = 0.0;
+  /// The outline's smaller extent: √(12 λ_min) of its area's second moments (a rectangle's
+  /// width).
+  double minor_extent_m = 0.0;
+  bool facet = false;  ///< a planar facet of a curved surface
 };
 
 struct PatchPoint {

@@ -140,12 +140,22 @@ struct SurfacePatch {
   double mean_quality = 0.0;
   double min_quality = 0.0;
   double rms_m = 0.0;  ///< RMS distance of the voxels' surface points to the fitted plane
+  /// A planar facet of a curved surface (PatchExtractionOptions::flatness_tolerance_m); the
+  /// facets of one map plane share its plane_id.
+  bool facet = false;
 };
 
 struct PatchExtractionOptions {
   int min_voxels = 20;  ///< smaller components are left out
   /// Boundary simplification tolerance (Douglas–Peucker), in voxels.
   double simplify_voxels = 0.5;
+  /// Curved surfaces — a scene's cylinder sides, or a map plane whose voxels lie off their fitted
+  /// plane by an RMS above half of this — are split into planar facets: connected sets of voxels
+  /// within this distance of the facet's fitted plane, with normals within facet_max_angle_deg of
+  /// its normal. A chord w of a radius R bows by w²/8R, so 1 cm gives facets up to about
+  /// 2·√(2R · 1 cm) wide (0.57 m on R = 4 m).
+  double flatness_tolerance_m = 0.01;
+  double facet_max_angle_deg = 20.0;
 };
 
 /// What one integrate() call did.
@@ -227,8 +237,8 @@ class SurfaceMap {
   bool boxFree(const Eigen::Isometry3d& T_world_box, const Eigen::Vector3d& size_m,
                UnknownSpace unknown) const;
 
-  /// Planar patches (one per connected component of each live planar map plane), boundaries from
-  /// the outline of its voxels on the fitted plane.
+  /// Planar patches (one per connected component of each live planar map plane, and the planar
+  /// facets of curved ones), boundaries from the outline of its voxels on the fitted plane.
   std::vector<SurfacePatch> extractPatches(const PatchExtractionOptions& options = {}) const;
 
   /// Every map plane ever created, by id (merged ones say where they went).
