@@ -37,13 +37,36 @@ double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// The reference heading frame of the body normal field (see bodyPose()).
-void referenceFrame(const Eigen::Vector3d& n, Eigen::Vector3d& x0, Eigen::Vector3d& t_y) {
-  const Eigen::Vector3d ref = std::abs(n.y()) < std::cos(25.0 * kPi / 180.0)
-                                  ? Eigen::Vector3d::UnitY()
-                                  : Eigen::Vector3d::UnitX();
-  t_y = (ref - ref.dot(n) * n).normalized();
+// The reference heading frame of the body normal field (see bodyPose()): t_y is `primary`
+// projected on the tangent plane, `fallback` where n is within kReferenceConeDeg of ±primary. The
+// frame jumps where n crosses that cone (t_y flips or turns by 90°), so a plan whose start or
+// goal normal lies near the cone of world y (a tank's side at azimuth ±65° or ±115°: the field
+// wobbles across it and the body turns half a circle within a centimetre) uses world z instead.
+constexpr double kReferenceConeDeg = 25.0;
+struct HeadingReference {
+  Eigen::Vector3d primary = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d fallback = Eigen::Vector3d::UnitX();
+};
+void referenceFrame(const Eigen::Vector3d& n, const HeadingReference& ref, Eigen::Vector3d& x0,
+                    Eigen::Vector3d& t_y) {
+  const Eigen::Vector3d a = std::abs(n.dot(ref.primary)) < std::cos(kReferenceConeDeg * kPi / 180.0)
+                                ? ref.primary
+                                : ref.fallback;
+  t_y = (a - a.dot(n) * n).normalized();
   x0 = t_y.cross(n);
+}
+// How far (degrees) n is from the cone where the frame switches.
+double referenceConeMarginDeg(const Eigen::Vector3d& n, const HeadingReference& ref) {
+  const double angle =
+      std::acos(std::clamp(std::abs(n.normalized().dot(ref.primary)), 0.0, 1.0)) * 180.0 / kPi;
+  return std::abs(angle - kReferenceConeDeg);
+}
+double headingIn(const Eigen::Matrix3d& R_world_base, const HeadingReference& ref) {
+  const Eigen::Vector3d n = R_world_base.col(2);
+  Eigen::Vector3d x0, t_y;
+  referenceFrame(n, ref, x0, t_y);
+  const Eigen::Vector3d x = R_world_base.col(0);
+  return std::atan2(x.dot(t_y), x.dot(x0));
 }
 }  // namespace
 
@@ -129,11 +152,12 @@ struct FootholdPlanner::Impl {
   }
 
   std::optional<Eigen::Isometry3d> bodyPose(const Eigen::Vector3d& p, double psi,
-                                            double* nearest_m = nullptr) const {
+                                            double* nearest_m = nullptr,
+                                            const HeadingReference& ref = {}) const {
     const auto n = normalField(p, nearest_m);
     if (!n) return std::nullopt;
     Eigen::Vector3d x0, t_y;
-    referenceFrame(*n, x0, t_y);
+    referenceFrame(*n, ref, x0, t_y);
     const Eigen::Vector3d x = std::cos(psi) * x0 + std::sin(psi) * t_y;
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear().col(0) = x;
@@ -191,9 +215,10 @@ struct FootholdPlanner::Impl {
   }
 
   // Empty when the body state is valid, otherwise why not.
-  std::string bodyStateProblem(const Eigen::Vector3d& p, double psi) const {
+  std::string bodyStateProblem(const Eigen::Vector3d& p, double psi,
+                               const HeadingReference& ref = {}) const {
     double nearest_m = 0.0;
-    const auto T = bodyPose(p, psi, &nearest_m);
+    const auto T = bodyPose(p, psi, &nearest_m, ref);
     if (!T) return "no surface within the normal blend radius";
     if (nearest_m > config.max_body_height_m) return "too far from the nearest surface";
     if (!world.bodyFree(*T)) return "body collides";
@@ -202,9 +227,9 @@ struct FootholdPlanner::Impl {
     }
     return {};
   }
-  bool bodyStateValid(const Eigen::Vector3d& p, double psi) const {
+  bool bodyStateValid(const Eigen::Vector3d& p, double psi, const HeadingReference& ref) const {
     double nearest_m = 0.0;
-    const auto T = bodyPose(p, psi, &nearest_m);
+    const auto T = bodyPose(p, psi, &nearest_m, ref);
     if (!T || nearest_m > config.max_body_height_m) return false;
     if (!world.bodyFree(*T)) return false;
     for (Leg leg : kAllLegs) {
@@ -231,11 +256,7 @@ std::string FootholdPlanner::bodyStateProblem(const Eigen::Vector3d& p_world, do
 }
 
 double FootholdPlanner::heading(const Eigen::Matrix3d& R_world_base) {
-  const Eigen::Vector3d n = R_world_base.col(2);
-  Eigen::Vector3d x0, t_y;
-  referenceFrame(n, x0, t_y);
-  const Eigen::Vector3d x = R_world_base.col(0);
-  return std::atan2(x.dot(t_y), x.dot(x0));
+  return headingIn(R_world_base, HeadingReference{});
 }
 
 namespace {
@@ -291,7 +312,18 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
 
   const double r = cfg.heading_radius_m;
   const Eigen::Vector3d p_start = start.T_world_base.translation();
-  const double psi_start = heading(start.T_world_base.linear());
+  // The heading frame: world y's, unless the start's or the goal's normal is within 10° of its
+  // switching cone and world z's is further from them (see referenceFrame()).
+  HeadingReference ref;
+  {
+    const HeadingReference up{Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()};
+    auto margin = [&](const HeadingReference& h) {
+      return std::min(referenceConeMarginDeg(start.T_world_base.linear().col(2), h),
+                      referenceConeMarginDeg(request.goal_normal_world, h));
+    };
+    if (margin(ref) < 10.0 && margin(up) > margin(ref)) ref = up;
+  }
+  const double psi_start = headingIn(start.T_world_base.linear(), ref);
   auto space = std::make_shared<ob::RealVectorStateSpace>(4);
   ob::RealVectorBounds bounds(4);
   const Eigen::AlignedBox3d surf = im.map.statistics().surface_bounds_world;
@@ -320,9 +352,9 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
   std::vector<double> goal_psis;
   const Eigen::Vector3d n_goal = request.goal_normal_world.normalized();
   auto goalOk = [&](double psi) {
-    const auto T = im.bodyPose(request.goal_position_world, psi);
+    const auto T = im.bodyPose(request.goal_position_world, psi, nullptr, ref);
     if (!T || T->linear().col(2).dot(n_goal) < cos_goal) return false;
-    return im.bodyStateValid(request.goal_position_world, psi);
+    return im.bodyStateValid(request.goal_position_world, psi, ref);
   };
   auto wrap = [](double a) { return std::atan2(std::sin(a), std::cos(a)); };
   {
@@ -330,7 +362,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     travel -= travel.dot(n_goal) * n_goal;
     double psi_travel = psi_start;
     if (travel.norm() > 1e-6) {
-      const auto Tg = im.bodyPose(request.goal_position_world, 0.0);
+      const auto Tg = im.bodyPose(request.goal_position_world, 0.0, nullptr, ref);
       if (Tg) {
         const Eigen::Vector3d x0 = Tg->linear().col(0), t_y = Tg->linear().col(1);
         psi_travel = std::atan2(travel.dot(t_y), travel.dot(x0));
@@ -371,7 +403,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     bounds.setHigh(3, (hi + cfg.heading_window_rad) * r);
     space->setBounds(bounds);
   }
-  if (!im.bodyStateValid(p_start, psi_start)) {
+  if (!im.bodyStateValid(p_start, psi_start, ref)) {
     return finish(PlanStatus::kInvalidStart,
                   "the body pose the surface normal field gives at the start is not valid (body "
                   "collides or a leg finds no foothold)");
@@ -389,7 +421,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
       Eigen::Vector3d p;
       double psi;
       stateOf(s, p, psi);
-      return im.bodyStateValid(p, psi);
+      return im.bodyStateValid(p, psi, ref);
     });
     const auto si = ss.getSpaceInformation();
     si->setStateValidityCheckingResolution(cfg.validity_resolution_m / space->getMaximumExtent());
@@ -458,7 +490,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
                                                  cfg.path_step_m)));
       for (int k = 0; k < n; ++k) {
         const double t = static_cast<double>(k) / n;
-        const auto T = im.bodyPose(pa + t * (pb - pa), qa + t * (qb - qa));
+        const auto T = im.bodyPose(pa + t * (pb - pa), qa + t * (qb - qa), nullptr, ref);
         if (T) poses.push_back(*T);
       }
     }
@@ -466,7 +498,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
       Eigen::Vector3d pe;
       double qe;
       stateOf(path.getState(path.getStateCount() - 1), pe, qe);
-      const auto T = im.bodyPose(pe, qe);
+      const auto T = im.bodyPose(pe, qe, nullptr, ref);
       if (T) poses.push_back(*T);
     }
     result.body_path_world = poses;

@@ -8,8 +8,11 @@
 #include <cmath>
 #include <iostream>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "ferroclimb/foothold_planner/foothold_planner.h"
+#include "ferroclimb/foothold_planner/plan_checker.h"
 
 namespace ferroclimb {
 namespace {
@@ -31,41 +34,29 @@ struct World {
   }
 };
 
-// A steel tank (vertical cylinder, axis through the origin) of the given radius on a concrete
-// floor, the robot's start stance 1 m up its side at azimuth 180°.
-Scene tankScene(double radius) {
-  const double x = -radius - 0.12;
-  const std::string r = std::to_string(radius), xs = std::to_string(x);
-  const std::string yaml = R"(format: 1
-name: tank_test
-description: steel tank on a concrete floor
-gravity: [0.0, 0.0, -9.81]
-solids:
-  - name: tank
-    shape: cylinder
-    center: [0.0, 0.0, 1.2]
-    radius: )" + r + R"(
-    length: 2.4
-    material: steel
-  - name: floor
-    shape: box
-    center: [0.0, 0.0, -0.01]
-    size: [)" + std::to_string(2 * radius + 3) +
-                           ", " + std::to_string(2 * radius + 3) + R"(, 0.02]
-    material: concrete
-stances:
-  start:
-    base_position: [)" + xs +
-                           R"(, 0.0, 1.0]
-    base_rpy_deg: [0.0, -90.0, 0.0]
-goals:
-  up:
-    base_position: [)" + xs +
-                           R"(, 0.0, 2.0]
-    base_normal: [-1.0, 0.0, 0.0]
-    tolerance_m: 0.10
-)";
-  return parseScene(yaml, "tank_test");
+// A steel tank (vertical cylinder, axis through the origin, 2.4 m tall) of the given radius on a
+// concrete floor; per azimuth a start stance `start_K` 1 m up its side, facing up, and a goal
+// `up_K` 0.8 m higher.
+Scene tankScene(double radius, const std::vector<double>& azimuths_deg = {180.0}) {
+  auto num = [](double v) { return std::to_string(v); };
+  std::string yaml = "format: 1\nname: tank_test\ndescription: steel tank on a concrete floor\n";
+  yaml += "gravity: [0.0, 0.0, -9.81]\nsolids:\n";
+  yaml += "  - {name: tank, shape: cylinder, center: [0.0, 0.0, 1.2], radius: " + num(radius) +
+          ", length: 2.4, material: steel}\n";
+  yaml += "  - {name: floor, shape: box, center: [0.0, 0.0, -0.01], size: [" + num(2 * radius + 3) +
+          ", " + num(2 * radius + 3) + ", 0.02], material: concrete}\n";
+  std::string stances = "stances:\n", goals = "goals:\n";
+  for (size_t k = 0; k < azimuths_deg.size(); ++k) {
+    const double a = azimuths_deg[k] * kDeg;
+    const Eigen::Vector3d radial(std::cos(a), std::sin(a), 0.0);
+    const Eigen::Vector3d base = (radius + 0.12) * radial;
+    const std::string at = num(base.x()) + ", " + num(base.y());
+    stances += "  start_" + std::to_string(k) + ": {base_position: [" + at +
+               ", 1.0], base_rpy_deg: [0.0, -90.0, " + num(azimuths_deg[k] - 180.0) + "]}\n";
+    goals += "  up_" + std::to_string(k) + ": {base_position: [" + at + ", 1.8], base_normal: [" +
+             num(radial.x()) + ", " + num(radial.y()) + ", 0.0], tolerance_m: 0.10}\n";
+  }
+  return parseScene(yaml + stances + goals, "tank_test");
 }
 
 double angleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -99,6 +90,38 @@ TEST(BodyNormalField, FollowsTheRadialNormalOfACylinderSide) {
         planner.bodyStateProblem(p, FootholdPlanner::heading(request.start.T_world_base.linear())),
         "")
         << "radius " << radius;
+  }
+}
+
+TEST(BodyNormalField, PlansUpATankSideWhereWorldYsHeadingFrameWouldSwitch) {
+  // Near azimuth 245° the side's normal is 25° from -y, on the cone where the heading frame of
+  // world y switches to world x's: the field's ±1° wobble there turned the body half a circle
+  // within a centimetre of the start (no foothold sequence at 244.3° and 244.7°); the plans use
+  // world z's frame.
+  const std::vector<double> azimuths{244.0, 244.3, 244.7, 245.0, 245.3};
+  const World w(tankScene(5.54, azimuths));
+  FootholdPlannerConfig config;
+  config.time_budget_s = 10.0;
+  FootholdPlanner planner(robot(), *w.map, config);
+  for (size_t k = 0; k < azimuths.size(); ++k) {
+    const std::string start = "start_" + std::to_string(k), goal = "up_" + std::to_string(k);
+    const PlanRequest request = makePlanRequest(w.scene, *w.map, robot(), start, goal);
+    const PlanResult result = planner.plan(request);
+    ASSERT_EQ(result.status, PlanStatus::kFound) << azimuths[k] << " deg: " << result.message;
+    const SceneGoal& g = *w.scene.findGoal(goal);
+    const PlanCheckReport check =
+        checkPlan(*w.mesh, robot(), result.plan,
+                  PlanGoal{g.base_position_world, g.base_normal_world, g.tolerance_m});
+    EXPECT_TRUE(check.ok) << azimuths[k] << " deg: " << check.summary();
+    // The body keeps its heading relative to the side: no body pose turns more than a few
+    // degrees from the one before.
+    double largest_turn = 0.0;
+    for (size_t i = 1; i < result.plan.body_path_world.size(); ++i) {
+      const Eigen::Matrix3d d = result.plan.body_path_world[i - 1].linear().transpose() *
+                                result.plan.body_path_world[i].linear();
+      largest_turn = std::max(largest_turn, Eigen::AngleAxisd(d).angle() / kDeg);
+    }
+    EXPECT_LT(largest_turn, 10.0) << azimuths[k] << " deg";
   }
 }
 

@@ -152,8 +152,8 @@ struct PatchExtractionOptions {
   /// Curved surfaces — a scene's cylinder sides, or a map plane whose voxels lie off their fitted
   /// plane by an RMS above half of this — are split into planar facets: connected sets of voxels
   /// within this distance of the facet's fitted plane, with normals within facet_max_angle_deg of
-  /// its normal. A chord w of a radius R bows by w²/8R, so 1 cm gives facets up to about
-  /// 2·√(2R · 1 cm) wide (0.57 m on R = 4 m).
+  /// its normal. An arc of chord w on a radius R bows by w²/8R, so within ±1 cm a facet is at
+  /// most 4·√(R · 1 cm) wide (0.8 m on R = 4 m).
   double flatness_tolerance_m = 0.01;
   double facet_max_angle_deg = 20.0;
 };
