@@ -84,7 +84,6 @@ SurfacePatchIndex::SurfacePatchIndex(const std::vector<SurfacePatch>& patches) {
     }
     p.quality = sp.mean_quality;
     p.minor_extent_m = minorExtent(p.boundary);
-    p.facet = sp.facet;
     patches_.push_back(std::move(p));
   }
 }

@@ -21,7 +21,6 @@ struct IndexedPatch {
   /// The outline's smaller extent: √(12 λ_min) of its area's second moments (a rectangle's
   /// width).
   double minor_extent_m = 0.0;
-  bool facet = false;  ///< a planar facet of a curved surface
 };
 
 struct PatchPoint {
