@@ -1,5 +1,6 @@
 #include "ferroclimb/foothold_planner/linear_program.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -29,6 +30,11 @@ void LinearProgram::addLessEqual(const Eigen::RowVectorXd& a, double b) {
 void LinearProgram::addEqual(const Eigen::RowVectorXd& a, double b) { appendRow(A_eq, b_eq, a, b); }
 
 namespace {
+
+// Smallest pivot element: round-off leaves entries of 1e-12..1e-8 in columns that are zero in exact
+// arithmetic (the force problems' equilibrium rows are dependent on flat ground), and pivoting on
+// one of them blew the tableau up: an "optimal" answer that broke the equality constraints by 15 N.
+constexpr double kPivotTolerance = 1e-7;
 
 // Dense simplex tableau over columns y >= 0: rows are constraints, the last row the reduced costs,
 // the last column the right-hand side.
@@ -66,8 +72,10 @@ class Tableau {
       double best = 0.0;
       for (int i = 0; i < m; ++i) {
         const double a = T_(i, enter);
-        if (a > tol) {
-          const double ratio = T_(i, rhs) / a;
+        if (a > kPivotTolerance) {
+          // Round-off leaves degenerate basics slightly negative; a negative ratio would step
+          // backwards and make the basis infeasible.
+          const double ratio = std::max(T_(i, rhs), 0.0) / a;
           if (leave < 0 || ratio < best - 1e-12 ||
               (std::abs(ratio - best) <= 1e-12 && basis_[i] < basis_[leave])) {
             leave = i;
@@ -173,15 +181,19 @@ LpResult solveLinearProgram(const LinearProgram& lp, double tol) {
     if (s1 == LpStatus::kIterationLimit) return {LpStatus::kIterationLimit, {}, {}};
     const double scale = 1.0 + b.cwiseAbs().maxCoeff();
     if (-T(m, total) > tol * 1e3 * scale) return {LpStatus::kInfeasible, {}, {}};
-    // Drive zero-level artificials out of the basis where their row allows it.
+    // Drive zero-level artificials out of the basis on the row's largest entry; a row without
+    // one is redundant and its artificial stays at zero.
     for (int r = 0; r < m; ++r) {
       if (tab.basis()[r] < art0) continue;
+      int pivot_col = -1;
+      double largest = kPivotTolerance;
       for (int c = 0; c < art0; ++c) {
-        if (std::abs(T(r, c)) > 1e-9) {
-          tab.pivot(r, c);
-          break;
+        if (std::abs(T(r, c)) > largest) {
+          largest = std::abs(T(r, c));
+          pivot_col = c;
         }
       }
+      if (pivot_col >= 0) tab.pivot(r, pivot_col);
     }
   }
   // Phase 2: the real objective over y and slacks.
@@ -212,6 +224,17 @@ LpResult solveLinearProgram(const LinearProgram& lp, double tol) {
   }
   result.objective = lp.cost.dot(result.x);
   (void)c_offset;
+  // The answer must satisfy the problem it claims to solve: a tableau damaged by round-off is a
+  // failed solve, not an optimum.
+  const double scale = 1.0 + b.cwiseAbs().maxCoeff();
+  const double allowed = 1e-6 * scale;
+  double violation = 0.0;
+  if (lp.A_eq.rows() > 0) violation = (lp.A_eq * result.x - lp.b_eq).cwiseAbs().maxCoeff();
+  if (lp.A_le.rows() > 0)
+    violation = std::max(violation, (lp.A_le * result.x - lp.b_le).maxCoeff());
+  for (int j = 0; j < n; ++j)
+    violation = std::max({violation, lp.lower[j] - result.x[j], result.x[j] - lp.upper[j]});
+  if (!(violation <= allowed)) return {LpStatus::kNumericalFailure, {}, {}};
   return result;
 }
 

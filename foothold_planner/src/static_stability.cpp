@@ -1,5 +1,6 @@
 #include "ferroclimb/foothold_planner/static_stability.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -181,12 +182,14 @@ StaticStabilityResult StaticStabilityChecker::evaluate(
   result.stability_margin = margin_N / weight;
   result.feasible = margin_N >= 0.0;
   if (result.feasible) {
+    // The distribution found for the stability margin holds every pull within its capacity
+    // (G >= s >= 0), so its largest pull ratio, at most 1, bounds the least one from above.
+    double ratio = 0.0;
+    for (int a = 0; a < k; ++a)
+      if (cap[a] > 0.0) ratio = std::max(ratio, (cap[a] - x[3 * a + 2]) / cap[a]);
     const LpResult lp2 = solveLinearProgram(build(false, torques));
-    if (lp2.status == LpStatus::kOptimal) {
-      result.adhesion_margin = 1.0 - std::max(0.0, lp2.x[3 * k]);
-    } else {
-      result.adhesion_margin = 0.0;  // feasible at s >= 0 implies lp2 feasible; be conservative
-    }
+    if (lp2.status == LpStatus::kOptimal) ratio = std::min(ratio, lp2.x[3 * k]);
+    result.adhesion_margin = 1.0 - std::clamp(ratio, 0.0, 1.0);
   }
   if (x.size() == 3 * k + 1) {
     for (int a = 0; a < k; ++a) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace ferroclimb {
 namespace {
@@ -160,6 +161,111 @@ TEST(StaticStability, TorqueLimitsAreEnforced) {
   const auto r = checker.evaluate(s.T_world_base, s.q, s.feet, kAllFour, kGravity);
   EXPECT_FALSE(r.feasible);
   EXPECT_EQ(r.failure, StabilityFailure::kTorque);
+}
+
+// A stance of the heuristic planner's wall_to_ground plan (bench variant 6): four feet on the
+// floor, body turned 180° about z. Nothing pulls, so the adhesion margin is 1; the simplex
+// pivoted on a round-off entry of 1e-8 and answered a largest pull ratio of 1.017 (margin
+// -0.017) for a distribution that broke equilibrium by 15 N.
+TEST(StaticStability, AFloorStanceOfTheHeuristicPlanPullsNoMagnet) {
+  const RobotModel model = robot();
+  StaticStabilityChecker checker(model);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(1.0283473967749432, 0.25675120873984936, 0.12);
+  const std::array<Eigen::Vector3d, kNumLegs> q = {
+      Eigen::Vector3d(0.12579773079067458, -0.77166656719105697, 2.2693811499645502),
+      Eigen::Vector3d(-0.12491668643960274, -0.77178830795383302, 2.2707077713765105),
+      Eigen::Vector3d(0.052026797294931093, -0.73065580606778946, 2.0452453332248668),
+      Eigen::Vector3d(0.078091441867906841, -0.76616207997852648, 2.2217846800550598)};
+  std::array<FootContact, kNumLegs> feet;
+  feet[0].p_world = {0.7586573866697619, -0.053385913778944645, 0};
+  feet[1].p_world = {0.75865659917023143, 0.56656198091015753, 0};
+  feet[2].p_world = {1.3586614173228344, -0.053733194645572593, 0};
+  feet[3].p_world = {1.3124118780446055, 0.56697384808536033, 0};
+  const auto r = checker.evaluate(T, q, feet, kAllFour, kGravity);
+  ASSERT_TRUE(r.feasible);
+  EXPECT_GT(r.stability_margin, 1.0);
+  EXPECT_DOUBLE_EQ(r.adhesion_margin, 1.0);
+  EXPECT_NEAR(r.max_pull_N, 0.0, 1e-6);
+}
+
+// Property: for random stances (feet on floors, walls, ceilings and slopes, of every quality from
+// non-magnetic to bare steel, three or four in support, any body orientation) a feasible answer
+// has a stability margin >= 0 and an adhesion margin in [0, 1]: the distribution that holds the
+// robot with every pull within its capacity has a largest pull ratio of at most 1.
+TEST(StaticStability, FeasibleStancesHaveMarginsInTheirRanges) {
+  const RobotModel model = robot();
+  std::mt19937 rng(20261214);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const std::array<double, 7> qualities = {0.0, 0.0, 0.02, 0.3, 0.5, 0.7, 1.0};
+  int feasible = 0, pulling = 0, infeasible = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    StaticStabilityConfig config;
+    config.payload_kg = u(rng) < 0.3 ? 4.0 * u(rng) : 0.0;
+    config.check_torques = u(rng) < 0.8;
+    if (u(rng) < 0.2) config.torque_limit_fraction = 0.1 + 0.5 * u(rng);
+    const StaticStabilityChecker checker(model, config);
+    // Half the stances stand on one floor, wall or ceiling (coplanar feet: the equilibrium rows
+    // are dependent, the degenerate case), the others anywhere with each foot on its own surface.
+    const bool one_plane = u(rng) < 0.5;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    if (one_plane) {
+      const std::array<Eigen::Isometry3d, 3> planes = {pose({0, 0, 0.12}, 0, 0), wallPose(),
+                                                       ceilingPose()};
+      T = planes[static_cast<int>(u(rng) * 3) % 3];
+      // Headings along the axes, as plans on axis-aligned structures have, or any.
+      const double yaw =
+          u(rng) < 0.5 ? kPi / 2 * (static_cast<int>(u(rng) * 4) % 4) : 2 * kPi * u(rng);
+      T.linear() = T.linear() * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ());
+      T.translation() += T.linear() * Eigen::Vector3d(u(rng), u(rng), 0.0);
+    } else {
+      T.linear() = Eigen::Quaterniond(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5)
+                       .normalized()
+                       .toRotationMatrix();
+      T.translation() = Eigen::Vector3d(u(rng), u(rng), 1.0 + u(rng));
+    }
+    Stance s = nominalStance(model, T);
+    for (int i = 0; i < kNumLegs; ++i) {
+      FootContact& f = s.feet[i];
+      Eigen::Vector3d move = 0.05 * Eigen::Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
+      if (one_plane) {
+        move -= move.dot(f.n_world) * f.n_world;
+      } else {
+        // The body's plane tilted by up to 100°, so that stances span concave corners.
+        const Eigen::Vector3d axis =
+            Eigen::Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5).normalized();
+        const double tilt = u(rng) < 0.5 ? 0.0 : (u(rng) < 0.5 ? kPi / 2 : 1.75 * u(rng));
+        f.n_world = Eigen::AngleAxisd(tilt, axis) * f.n_world;
+      }
+      f.p_world += move;
+      f.quality =
+          u(rng) < 0.7 ? qualities[static_cast<int>(u(rng) * qualities.size()) % 7] : u(rng);
+      s.q[i] += 0.3 * Eigen::Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
+    }
+    std::array<bool, kNumLegs> support = kAllFour;
+    if (u(rng) < 0.5) support[static_cast<int>(u(rng) * 4) % 4] = false;
+    const auto r = checker.evaluate(s.T_world_base, s.q, s.feet, support, kGravity);
+    if (!r.feasible) {
+      ++infeasible;
+      EXPECT_LT(r.stability_margin, 0.0) << "trial " << trial;
+      continue;
+    }
+    ++feasible;
+    if (r.adhesion_margin < 1.0 - 1e-9) ++pulling;
+    EXPECT_GE(r.stability_margin, 0.0) << "trial " << trial;
+    EXPECT_GE(r.adhesion_margin, -1e-9) << "trial " << trial;
+    EXPECT_LE(r.adhesion_margin, 1.0 + 1e-9) << "trial " << trial;
+    // On a floor, with the centre of mass inside the support polygon, every foot can push:
+    // nothing needs to pull.
+    const bool four = support == kAllFour;
+    if (one_plane && four && T.linear().col(2).z() > 0.99 && config.torque_limit_fraction == 1.0)
+      EXPECT_DOUBLE_EQ(r.adhesion_margin, 1.0) << "trial " << trial;
+  }
+  // The sample spans both outcomes and stances that hang on their magnets.
+  EXPECT_GT(feasible, 300);
+  EXPECT_GT(infeasible, 300);
+  EXPECT_GT(pulling, 150);
 }
 
 }  // namespace

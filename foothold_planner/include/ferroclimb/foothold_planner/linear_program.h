@@ -27,7 +27,9 @@ struct LinearProgram {
   void addEqual(const Eigen::RowVectorXd& a, double b);
 };
 
-enum class LpStatus { kOptimal, kInfeasible, kUnbounded, kIterationLimit };
+/// kNumericalFailure: the simplex ended with an answer that breaks the constraints by more than
+/// round-off (1e-6 of the largest right-hand side); no answer is given.
+enum class LpStatus { kOptimal, kInfeasible, kUnbounded, kIterationLimit, kNumericalFailure };
 
 struct LpResult {
   LpStatus status = LpStatus::kInfeasible;
