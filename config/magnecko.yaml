@@ -45,6 +45,8 @@ magnet:                           # (P) OpenGrab EPM v3, custom electronics, pre
   max_adhesion_N: 380             # bare magnet on flat S235JR steel
   normal_hold_N: 280              # with the friction ring
   lateral_hold_N: 160             # with the friction ring; friction coefficient = 160 / 280
+  pad_radius_m: 0.03              # (A) magnet face with its friction ring (the simulator's pad: 60 mm square); the
+                                  # planner rates a foothold by the lowest adhesion under the whole pad
   status_period_s: 0.5            # uavcan.equipment.hardpoint.Status
   dronecan_command_id: 1070       # uavcan.equipment.hardpoint.Command
   dronecan_status_id: 1071

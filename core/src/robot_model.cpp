@@ -111,6 +111,7 @@ RobotModel RobotModel::load(const std::string& path) {
   if (mp.normal_hold_N > mp.max_adhesion_N) {
     magnet.fail("normal_hold_N", "cannot exceed max_adhesion_N");
   }
+  mp.pad_radius_m = magnet.getPositive("pad_radius_m");
   mp.status_period_s = magnet.getPositive("status_period_s");
   mp.dronecan_command_id = magnet.getInt("dronecan_command_id");
   mp.dronecan_status_id = magnet.getInt("dronecan_status_id");
@@ -128,6 +129,7 @@ RobotModel RobotModel::load(const std::string& path) {
   }
   conditions.finish();
   model.adhesion_.gap_decay_m = adhesion.getPositive("gap_decay_m");
+  model.adhesion_.pad_radius_m = mp.pad_radius_m;
   model.adhesion_.tilt_exponent = adhesion.getPositive("tilt_exponent", /*allow_zero=*/true);
   adhesion.finish();
 

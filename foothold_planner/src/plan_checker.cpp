@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
+#include <tuple>
 
 namespace ferroclimb {
 namespace {
@@ -46,8 +48,39 @@ class Checker {
                       " differs from the surface's " + fmt(sp.normal_world));
       return std::nullopt;
     }
-    const Condition* c = sp.condition ? &*sp.condition : nullptr;
-    return robot_.adhesion().factor(sp.material, c);
+    return lowestUnderPad(sp);
+  }
+
+  // The truth the planner must not exceed: the lowest adhesion factor of the structure under the
+  // whole magnet pad (a disc of pad_radius_m on the foot's tangent plane, 3 mm apart), counting
+  // the points that touch a face within 30° of the foot's (a pad beside a concave corner does
+  // not lie on the other wall; a pad over a plate's edge is not derated for the overhang).
+  double lowestUnderPad(const SurfacePoint& foot) {
+    const Eigen::Vector3d& n = foot.normal_world;
+    const auto key = std::make_tuple(foot.point_world.x(), foot.point_world.y(),
+                                     foot.point_world.z(), n.x(), n.y(), n.z());
+    const auto cached = pad_quality_.find(key);
+    if (cached != pad_quality_.end()) return cached->second;
+    const AdhesionModel& adhesion = robot_.adhesion();
+    const Condition* c = foot.condition ? &*foot.condition : nullptr;
+    double lowest = adhesion.factor(foot.material, c);
+    const double radius = robot_.magnet().pad_radius_m;
+    const Eigen::Vector3d t1 = n.unitOrthogonal(), t2 = n.cross(t1);
+    const int steps = static_cast<int>(std::ceil(radius / 0.003));
+    const double cos_face = std::cos(30.0 * kPi / 180.0);
+    for (int i = -steps; i <= steps; ++i) {
+      for (int j = -steps; j <= steps; ++j) {
+        const double a = radius * i / steps, b = radius * j / steps;
+        if (a * a + b * b > radius * radius) continue;
+        const Eigen::Vector3d x = foot.point_world + a * t1 + b * t2;
+        const SurfacePoint sp = mesh_.closestPoint(x);
+        if ((sp.point_world - x).norm() > 0.003 || sp.normal_world.dot(n) < cos_face) continue;
+        const Condition* ci = sp.condition ? &*sp.condition : nullptr;
+        lowest = std::min(lowest, adhesion.factor(sp.material, ci));
+      }
+    }
+    pad_quality_[key] = lowest;
+    return lowest;
   }
 
   // IK on a branch near q_prev (if given) with limits and tilt; nullopt if none.
@@ -255,6 +288,8 @@ class Checker {
   const PlanCheckConfig& config_;
   StaticStabilityChecker stability_;
   PlanCheckReport report_;
+  /// lowestUnderPad by foot point and normal: the feet stay put over a shift's 1 cm samples.
+  std::map<std::tuple<double, double, double, double, double, double>, double> pad_quality_;
 };
 
 }  // namespace

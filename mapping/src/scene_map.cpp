@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <unordered_map>
 
 #include "ferroclimb/mapping/surface_map.h"
@@ -21,11 +22,17 @@ struct FaceSample {
   int count = 0;
   Eigen::Vector3d n_sum = Eigen::Vector3d::Zero();
   Eigen::Vector3d offset_sum = Eigen::Vector3d::Zero();
-  double quality_sum = 0.0;
 };
 struct VoxelSamples {
   int face[3] = {-1, -1, -1};
   FaceSample s[3];
+};
+/// A sample for the quality under the magnet pad: where it is, its face's normal, and the lowest
+/// adhesion factor within one sample spacing of it.
+struct PadSample {
+  uint64_t code;
+  Eigen::Vector3f p, n;
+  float quality;
 };
 
 /// Signed distance to a solid (negative inside), exact for boxes and capped cylinders.
@@ -126,38 +133,97 @@ SurfaceMap SurfaceMap::fromScene(const SceneMesh& mesh, const AdhesionModel& adh
   }
 
   // Samples at half the resolution reach every voxel a face passes through.
+  const double spacing = 0.5 * res;
   std::unordered_map<uint64_t, VoxelSamples> voxels;
   voxels.reserve(1 << 16);
+  std::vector<PadSample> pad_samples;
   for (size_t s = 0; s < scene.solids.size(); ++s) {
     const Solid& solid = scene.solids[s];
-    sampleSolid(solid, 0.5 * res,
-                [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n, int face) {
-                  // A face under another solid (a wall's top under the ceiling) is not a surface.
-                  if (insideAnySolid(scene, p + 0.25 * res * n, -1)) return;
-                  OcTreeKey key;
-                  if (!mapping_detail::keyOf(p, inv_res, key)) return;
-                  const Condition* condition = nullptr;
-                  for (const ConditionPatch& patch : solid.patches)
-                    if ((p - patch.center_world).norm() <= patch.radius_m) {
-                      condition = &patch.condition;
-                      break;
-                    }
-                  const double quality = adhesion.factor(solid.material, condition);
-                  const int id = mesh.faceId(static_cast<int>(s), face);
-                  VoxelSamples& v = voxels[mapping_detail::mortonCode(key)];
-                  for (int k = 0; k < 3; ++k) {
-                    if (v.face[k] != id && v.face[k] >= 0) continue;
-                    v.face[k] = id;
-                    FaceSample& fs = v.s[k];
-                    ++fs.count;
-                    fs.n_sum += n;
-                    fs.offset_sum += p - mapping_detail::voxelCenter(key, res);
-                    fs.quality_sum += quality;
-                    break;
-                  }
-                  m.moments[id].add(p);
-                });
+    sampleSolid(solid, spacing, [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n, int face) {
+      // A face under another solid (a wall's top under the ceiling) is not a surface.
+      if (insideAnySolid(scene, p + 0.25 * res * n, -1)) return;
+      OcTreeKey key;
+      if (!mapping_detail::keyOf(p, inv_res, key)) return;
+      // Every point of the face lies within one spacing of a sample: the lowest factor of the
+      // patches that reach that far is the lowest anywhere around the sample.
+      double quality = adhesion.factor(solid.material);
+      for (const ConditionPatch& patch : solid.patches)
+        if ((p - patch.center_world).norm() <= patch.radius_m + spacing)
+          quality = std::min(quality, adhesion.factor(solid.material, &patch.condition));
+      const int id = mesh.faceId(static_cast<int>(s), face);
+      const uint64_t code = mapping_detail::mortonCode(key);
+      VoxelSamples& v = voxels[code];
+      for (int k = 0; k < 3; ++k) {
+        if (v.face[k] != id && v.face[k] >= 0) continue;
+        v.face[k] = id;
+        FaceSample& fs = v.s[k];
+        ++fs.count;
+        fs.n_sum += n;
+        fs.offset_sum += p - mapping_detail::voxelCenter(key, res);
+        break;
+      }
+      pad_samples.push_back({code, p.cast<float>(), n.cast<float>(), static_cast<float>(quality)});
+      m.moments[id].add(p);
+    });
   }
+  // The quality under the magnet pad: a foot planned in a voxel stands at a point of the voxel,
+  // so its pad covers only surface within pad_radius_m of the voxel's cube. A voxel's quality is
+  // the lowest factor of the samples within that distance plus one spacing (every point under
+  // the pad has a sample of its face that near) whose face is within 45° of the voxel's normal
+  // (the pad lies flat on its face; the checker counts faces within 30°). Lower than or equal to
+  // the true lowest factor under the pad wherever the foot stands in the voxel.
+  std::sort(pad_samples.begin(), pad_samples.end(),
+            [](const PadSample& a, const PadSample& b) { return a.code < b.code; });
+  struct SampleRange {
+    size_t begin, end;
+    float min_quality;
+  };
+  std::unordered_map<uint64_t, SampleRange> sample_ranges;
+  sample_ranges.reserve(voxels.size());
+  for (size_t i = 0; i < pad_samples.size();) {
+    size_t j = i;
+    float q = 1.0f;
+    for (; j < pad_samples.size() && pad_samples[j].code == pad_samples[i].code; ++j)
+      q = std::min(q, pad_samples[j].quality);
+    sample_ranges[pad_samples[i].code] = {i, j, q};
+    i = j;
+  }
+  const double reach = adhesion.pad_radius_m + spacing;
+  const int reach_voxels = static_cast<int>(std::ceil(reach / res));
+  std::vector<OcTreeKey> offsets;  // key offsets (+reach_voxels) of voxels whose cube is in reach
+  for (int dx = -reach_voxels; dx <= reach_voxels; ++dx)
+    for (int dy = -reach_voxels; dy <= reach_voxels; ++dy)
+      for (int dz = -reach_voxels; dz <= reach_voxels; ++dz) {
+        const Eigen::Vector3d gap(std::max(0, std::abs(dx) - 1), std::max(0, std::abs(dy) - 1),
+                                  std::max(0, std::abs(dz) - 1));
+        if (gap.norm() * res <= reach)
+          offsets.emplace_back(dx + reach_voxels, dy + reach_voxels, dz + reach_voxels);
+      }
+  const float cos_pad_face = static_cast<float>(std::cos(45.0 * M_PI / 180.0));
+  auto padQuality = [&](uint64_t code, const Eigen::Vector3d& n_voxel) {
+    const OcTreeKey key = mapping_detail::keyFromMorton(code);
+    const Eigen::Vector3d lo(mapping_detail::keyMin(key[0], res),
+                             mapping_detail::keyMin(key[1], res),
+                             mapping_detail::keyMin(key[2], res));
+    const Eigen::AlignedBox3f cube(lo.cast<float>(),
+                                   (lo + Eigen::Vector3d::Constant(res)).cast<float>());
+    const Eigen::Vector3f n = n_voxel.cast<float>();
+    const float reach2 = static_cast<float>(reach * reach);
+    float best = std::numeric_limits<float>::infinity();
+    for (const OcTreeKey& o : offsets) {
+      const int kx = key[0] + o[0] - reach_voxels, ky = key[1] + o[1] - reach_voxels,
+                kz = key[2] + o[2] - reach_voxels;
+      if (kx < 0 || ky < 0 || kz < 0 || kx > 65535 || ky > 65535 || kz > 65535) continue;
+      const auto it = sample_ranges.find(mapping_detail::mortonCode(OcTreeKey(kx, ky, kz)));
+      if (it == sample_ranges.end() || it->second.min_quality >= best) continue;
+      for (size_t i = it->second.begin; i < it->second.end; ++i) {
+        const PadSample& ps = pad_samples[i];
+        if (ps.quality >= best || ps.n.dot(n) < cos_pad_face) continue;
+        if (cube.squaredExteriorDistance(ps.p) <= reach2) best = ps.quality;
+      }
+    }
+    return std::isfinite(best) ? best : 0.0f;
+  };
   for (MapPlane& plane : m.planes)
     if (m.moments[plane.id].count > 0)
       plane.centroid_world = m.moments[plane.id].sum / m.moments[plane.id].count;
@@ -205,7 +271,7 @@ SurfaceMap SurfaceMap::fromScene(const SceneMesh& mesh, const AdhesionModel& adh
       obs.n_world[k] = static_cast<float>(n[k]);
       obs.offset[k] = static_cast<float>(offset[k]);
     }
-    obs.quality = static_cast<float>(fs.quality_sum / fs.count);
+    obs.quality = padQuality(code, n);
     observations.push_back(obs);
     hits.push_back({code, 16, occupied_log, &observations.back()});
   }

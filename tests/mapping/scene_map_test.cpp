@@ -75,6 +75,108 @@ const Condition* conditionAt(const Solid& s, const Eigen::Vector3d& p, double ma
   return c;
 }
 
+/// True if the disc of `radius` about p on its tangent plane reaches the surface of another solid.
+bool nearOtherSolid(const SceneMesh& mesh, int solid, const Eigen::Vector3d& p,
+                    const Eigen::Vector3d& n, double radius) {
+  const Eigen::Vector3d t1 = n.unitOrthogonal(), t2 = n.cross(t1);
+  for (int ring = 1; ring <= 4; ++ring)
+    for (int k = 0; k < 16; ++k) {
+      const double a = 2 * M_PI * k / 16, r = radius * ring / 4;
+      const Eigen::Vector3d x = p + r * (std::cos(a) * t1 + std::sin(a) * t2);
+      const SurfacePoint sp = mesh.closestPoint(x);
+      if (sp.solid != solid && (sp.point_world - x).norm() < 0.01) return true;
+    }
+  return false;
+}
+
+/// The lowest adhesion factor of the true surface under a pad of `radius` at p (normal n): every
+/// point of the disc, 3 mm apart, that lies on a face within 30° of n.
+double trueLowestUnderPad(const SceneMesh& mesh, const AdhesionModel& adhesion,
+                          const Eigen::Vector3d& p, const Eigen::Vector3d& n, double radius) {
+  const Eigen::Vector3d t1 = n.unitOrthogonal(), t2 = n.cross(t1);
+  double lowest = 1.0;
+  const int steps = static_cast<int>(std::ceil(radius / 0.003));
+  for (int i = -steps; i <= steps; ++i)
+    for (int j = -steps; j <= steps; ++j) {
+      const Eigen::Vector2d d(radius * i / steps, radius * j / steps);
+      if (d.norm() > radius) continue;
+      const Eigen::Vector3d x = p + d.x() * t1 + d.y() * t2;
+      const SurfacePoint sp = mesh.closestPoint(x);
+      if ((sp.point_world - x).norm() > 0.003 || sp.normal_world.dot(n) < std::cos(M_PI / 6))
+        continue;
+      const Condition* c = sp.condition ? &*sp.condition : nullptr;
+      lowest = std::min(lowest, adhesion.factor(sp.material, c));
+    }
+  return lowest;
+}
+
+// The planner must never assume more adhesion than the magnet gets: wherever a foot stands in a
+// voxel, the voxel's quality is at most the lowest true quality under the whole pad (rust,
+// crack and paint patches of rusty_patches, the wood beside the steel of non_steel_gap), and
+// where the pad is on one surface only it is that surface's.
+TEST(SurfaceMapFromScene, AVoxelNeverRatesAFootAboveTheLowestQualityUnderItsPad) {
+  const AdhesionModel& adhesion = test::robot().adhesion();
+  const double pad = test::robot().magnet().pad_radius_m;
+  EXPECT_DOUBLE_EQ(adhesion.pad_radius_m, pad);
+  EXPECT_GT(pad, 0.01);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (const std::string name : {"rusty_patches", "non_steel_gap"}) {
+    const SceneMesh mesh(loadScene(test::sceneFile(name)));
+    const SurfaceMap map = SurfaceMap::fromScene(mesh, adhesion);
+    const Scene& scene = mesh.scene();
+    int checked = 0, derated = 0, at_boundaries = 0;
+    for (size_t s = 0; s < scene.solids.size(); ++s) {
+      const Solid& solid = scene.solids[s];
+      if (adhesion.factor(solid.material) == 0.0) continue;
+      // Points around every patch, within two pad radii of its edge, and on the whole solid.
+      std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> points;
+      for (const auto& [p, n, f] : facePoints(solid, 12)) points.emplace_back(p, n);
+      // Points within two pad radii of a patch's edge or of another solid.
+      for (const auto& [p, n, f] : facePoints(solid, 400)) {
+        if (u(rng) > 0.03) continue;
+        bool near = nearOtherSolid(mesh, static_cast<int>(s), p, n, 2 * pad);
+        for (const ConditionPatch& patch : solid.patches)
+          near = near || std::abs((p - patch.center_world).norm() - patch.radius_m) < 2 * pad;
+        if (near) points.emplace_back(p, n);
+      }
+      for (const auto& [p, n] : points) {
+        if (insideAnother(scene, p + 0.01 * n)) continue;
+        const auto v = map.surfaceAt(p);
+        if (!v || v->n_world.dot(n) < 0.99) continue;  // edges: the voxel holds another face
+        const double truth = trueLowestUnderPad(mesh, adhesion, p, n, pad);
+        ++checked;
+        EXPECT_LE(v->quality, truth + 1e-6) << name << " " << solid.name << " at " << p.transpose();
+        const Condition* c = nullptr;
+        bool near_edge = false;
+        c = conditionAt(solid, p, 0.0, &near_edge);
+        if (v->quality < adhesion.factor(solid.material, c) - 1e-6) ++derated;
+        if (truth < adhesion.factor(solid.material, c) - 1e-6) ++at_boundaries;
+      }
+    }
+    EXPECT_GT(checked, 500) << name;
+    // The pad's reach shows: feet beside a patch or the wood are derated.
+    EXPECT_GT(at_boundaries, 50) << name;
+    EXPECT_GE(derated, at_boundaries) << name;
+  }
+  // Rated by the samples inside the voxel alone (no pad), feet at the edges of rusty_patches'
+  // patches are rated above what their pad gets.
+  AdhesionModel point_feet = adhesion;
+  point_feet.pad_radius_m = 0.0;
+  const SceneMesh mesh(loadScene(test::sceneFile("rusty_patches")));
+  const SurfaceMap map = SurfaceMap::fromScene(mesh, point_feet);
+  int above = 0;
+  for (const Solid& solid : mesh.scene().solids)
+    for (const auto& [p, n, f] : facePoints(solid, 400))
+      for (const ConditionPatch& patch : solid.patches)
+        if (std::abs((p - patch.center_world).norm() - patch.radius_m - 0.9 * pad) < 0.002 &&
+            u(rng) < 0.1) {
+          const auto v = map.surfaceAt(p);
+          if (v && v->quality > trueLowestUnderPad(mesh, adhesion, p, n, pad) + 1e-6) ++above;
+        }
+  EXPECT_GT(above, 5);
+}
+
 TEST(SurfaceMapFromScene, CoversEverySteelFaceOfEveryStoredSceneWithItsNormalIdAndQuality) {
   const AdhesionModel& adhesion = test::robot().adhesion();
   int scenes = 0;
@@ -102,8 +204,13 @@ TEST(SurfaceMapFromScene, CoversEverySteelFaceOfEveryStoredSceneWithItsNormalIdA
           ++owned;
           EXPECT_LT((v->n_world - n).norm(), solid.shape == SolidShape::kBox ? 1e-6 : 0.05)
               << scene.name << " " << solid.name << " face " << face;
+          // A voxel holds the lowest quality under a pad anywhere in it (the pad test below):
+          // away from patch edges and other solids by the pad's radius and a voxel it is the
+          // face's own.
+          const double margin = test::robot().magnet().pad_radius_m + 2.0 * res;
           bool near_edge = false;
-          const Condition* c = conditionAt(solid, p, res, &near_edge);
+          const Condition* c = conditionAt(solid, p, margin, &near_edge);
+          near_edge = near_edge || nearOtherSolid(mesh, static_cast<int>(s), p, n, margin);
           if (!near_edge)
             EXPECT_NEAR(v->quality, adhesion.factor(solid.material, c), 1e-6)
                 << scene.name << " " << solid.name << " face " << face;

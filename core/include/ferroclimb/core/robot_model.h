@@ -22,6 +22,9 @@ struct MagnetParams {
   double max_adhesion_N = 380.0;  ///< on flat S235JR steel, bare magnet
   double normal_hold_N = 280.0;   ///< with the friction ring: normal pull the foot holds
   double lateral_hold_N = 160.0;  ///< with the friction ring: shear the foot holds at normal_hold_N
+  /// Radius of the magnet face with its friction ring: a foothold holds as well as the surface
+  /// under the whole pad (docs/PLANNER.md, "Adhesion under the pad").
+  double pad_radius_m = 0.03;
   double status_period_s = 0.5;
   int dronecan_command_id = 1070;
   int dronecan_status_id = 1071;
@@ -40,6 +43,10 @@ struct AdhesionModel {
   /// Residual tilt of the foot face on the patch (from non-flatness) reduces contact:
   /// cos(tilt)^tilt_exponent.
   double tilt_exponent = 4.0;
+  /// The magnet pad's radius (MagnetParams::pad_radius_m, copied by RobotModel::load), for code
+  /// that rates a foothold by the surface under the whole pad from the adhesion model alone
+  /// (SurfaceMap::fromScene).
+  double pad_radius_m = 0.03;
 
   /// Factor for a clean, flat patch of `material`, optionally with a `condition` on it.
   double factor(Material material, const Condition* condition = nullptr) const;

@@ -180,8 +180,9 @@ class SurfaceMap {
   SurfaceMap& operator=(SurfaceMap&&) noexcept;
 
   /// A map of the scene's true surfaces: every face not covered by another solid, sampled at half
-  /// the resolution, with its exact normal, plane id = SceneMesh::faceId, quality = the adhesion
-  /// factor of its material and of the condition patch at each sample; free space = every cell of
+  /// the resolution, with its exact normal, plane id = SceneMesh::faceId, quality = the lowest
+  /// adhesion factor (material and condition patches) under a magnet pad of
+  /// `adhesion.pad_radius_m` anywhere in the voxel (docs/MAPPING.md); free space = every cell of
   /// the scene's bounds (grown by `free_margin_m`) that lies outside all solids (solids' interiors
   /// stay unknown, as for a sensor).
   static SurfaceMap fromScene(const SceneMesh& mesh, const AdhesionModel& adhesion,
