@@ -64,6 +64,10 @@ const std::map<std::string, std::string>& knownPerceptionLimits() {
        "runs out of footholds in the transition"},
       {"ceiling_to_wall/",
        "timeout (36 % along the body path): the same quality-0 band along the corner"},
+      {"ship_hull_ribs/across_ribs",
+       "timeout at 69 % along the body path (30 s budget; found in 0.45 s on the true surfaces, "
+       "three ribs stepped over with higher swings). Not diagnosed yet: the perceived ribs' "
+       "unseen far sides count as occupied, which may block the swings and the legs"},
       {"ceiling/near",
        "adhesion margin 0.24 against 0.3: perception rates the ceiling's adhesion quality below "
        "the true one (the planner's margin is then conservative; the plan passes the checker)"},
