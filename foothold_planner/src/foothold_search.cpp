@@ -35,8 +35,8 @@ std::string format3(const Eigen::Vector3d& v) {
   return o.str();
 }
 
-// How long a foot can stay: the arc length the body can advance along the path from a pose with
-// the foot reachable at every pose on the way.
+// How long a foot can stay: the way the body can advance along the path from a pose with the
+// foot usable at every pose on the way (see CrawlSearch::life).
 struct Life {
   double arc_m = 0.0;
   bool to_end = false;  ///< reachable up to the end of the path
@@ -114,13 +114,12 @@ class CrawlSearch {
     if (cfg_.trace) out_.trace.push_back(line);
   }
 
-  // The life of foot f of `leg` from pose index j, looked at up to stride_m (IK, limits and tilt
-  // at every pose, and the top of the swing's lift in reach, so that the body never goes so far
-  // that the foot can no longer lift; a foot reachable to the end of the path never has to move
-  // again).
-  // With the leg's joint angles q_j at pose j, the leg must also stay on its IK branch and its
-  // segments clear of the structure (what a standing leg needs during the shifts); without, only
-  // reach and tilt are looked at (cheap, for ranking candidates).
+  // The life of foot f of `leg` from pose index j, looked at up to stride_m: at every pose IK
+  // within limits and tilt, and the top of the swing's lift in reach (the body never goes so far
+  // that the foot can no longer lift). Given the leg's joint angles q_j at pose j, the leg must
+  // also keep its IK branch and its segments clear of the structure (what a standing leg needs
+  // during the shifts); without, reach only (cheap, for ranking candidates). A foot reachable to
+  // the end of the path never has to move again.
   Life life(int j, Leg leg, const Foothold& f, const Eigen::Vector3d* q_j = nullptr) const {
     Life l;
     int idx = j + 1;
@@ -422,7 +421,7 @@ class CrawlSearch {
       // The swing at the plan's clearance, else lifted higher over what it hits.
       double clearance = cfg_.swing_clearance_m;
       auto problem = world_.swingProblem(T, leg, cur.feet[li], f, clearance);
-      while (problem == RejectReason::kCollision &&
+      while (problem == RejectReason::kCollision && cfg_.swing_clearance_step_m > 0.0 &&
              clearance + cfg_.swing_clearance_step_m <= cfg_.max_swing_clearance_m + 1e-9) {
         clearance += cfg_.swing_clearance_step_m;
         problem = world_.swingProblem(T, leg, cur.feet[li], f, clearance);

@@ -161,7 +161,6 @@ StanceEvaluation MapWorld::evaluate(const PlanStance& stance,
                                     continuous[i] ? &stance.q[i] : nullptr);
     if (!leg.ok) {
       ev.failure = leg.reason;
-      ev.failed_leg = i;
       ev.reason = "leg " + toString(kAllLegs[i]) + ": " + toString(leg.reason);
       return ev;
     }
@@ -204,11 +203,7 @@ StanceEvaluation MapWorld::evaluateShift(const Eigen::Isometry3d& a, const Eigen
     s.T_world_base = interpolateBodyPose(a, b, static_cast<double>(k) / n);
     const StanceEvaluation ev =
         evaluateStance(s, {true, true, true, true}, gravity_world, stability, kAllContinuous);
-    if (!ev.ok) {
-      StanceEvaluation failed = ev;
-      failed.passed_fraction = static_cast<double>(k - 1) / n;
-      return failed;
-    }
+    if (!ev.ok) return ev;
     s.q = ev.q;
     worst.q = ev.q;
     worst.stability_margin = std::min(worst.stability_margin, ev.stability_margin);

@@ -22,9 +22,6 @@ struct StanceEvaluation {
   bool ok = false;
   RejectReason failure = RejectReason::kUnreachable;
   std::string reason;
-  int failed_leg = -1;  ///< index of the leg that failed, if a leg did
-  /// Shifts: the fraction of the shift that passed before the failure.
-  double passed_fraction = 1.0;
   std::array<Eigen::Vector3d, kNumLegs> q{};
   double stability_margin = 0.0;
   double adhesion_margin = 0.0;
