@@ -42,6 +42,7 @@ struct PlanArgs {
   double payload_kg = 0.0;
   double safety_factor = 2.0;
   unsigned int seed = 1;
+  int max_transition_steps = FootholdPlannerConfig{}.max_transition_steps;
 };
 
 nlohmann::json quatJson(const Eigen::Matrix3d& R) {
@@ -155,6 +156,8 @@ void runPlan(const PlanArgs& args) {
   if (args.time_budget_s <= 0) throw InputError("plan: --time-budget must be positive");
   if (args.safety_factor < 1.0) throw InputError("plan: --safety-factor must be at least 1");
   if (args.payload_kg < 0) throw InputError("plan: --payload must not be negative");
+  if (args.max_transition_steps < 0)
+    throw InputError("plan: --max-transition-steps must not be negative (0: no bound)");
   checkOutput("--out", args.out);
   checkOutput("--image", args.image);
   checkOutput("--image-3d", args.image_3d);
@@ -175,6 +178,7 @@ void runPlan(const PlanArgs& args) {
   config.planner = args.planner;
   config.time_budget_s = args.time_budget_s;
   config.seed = args.seed;
+  config.max_transition_steps = args.max_transition_steps;
   config.stability.payload_kg = args.payload_kg;
   config.stability.safety_factor = args.safety_factor;
   config.trace = !args.trace.empty();
@@ -227,6 +231,8 @@ void addPlanCommand(CLI::App& app) {
   cmd->add_option("--payload", args->payload_kg, "payload mass, kg (at the base origin)");
   cmd->add_option("--safety-factor", args->safety_factor, "on the magnets' normal hold");
   cmd->add_option("--seed", args->seed, "OMPL random seed");
+  cmd->add_option("--max-transition-steps", args->max_transition_steps,
+                  "steps per concave transition the search tries to keep within (0: no bound)");
   cmd->callback([args] { runPlan(*args); });
 }
 

@@ -40,6 +40,7 @@ struct Options {
   std::vector<std::string> families = sceneVariantFamilies();
   std::uint64_t seed = 1;
   double time_budget_s = 10.0;
+  int max_transition_steps = FootholdPlannerConfig{}.max_transition_steps;
   std::string planner = "bitstar";
   std::string out;
   std::string robot = FERROCLIMB_SOURCE_DIR "/config/magnecko.yaml";
@@ -48,7 +49,7 @@ struct Options {
 
 const char* const kUsage =
     "usage: ferroclimb bench planner [--variants N] [--families a,b] [--seed N] [--time-budget S] "
-    "[--planner NAME] [--out DIR] [--robot FILE] [--no-baseline]";
+    "[--max-transition-steps N] [--planner NAME] [--out DIR] [--robot FILE] [--no-baseline]";
 
 double parseNumber(const std::string& flag, const std::string& text) {
   try {
@@ -95,6 +96,14 @@ Options parseOptions(const std::vector<std::string>& args) {
       o.time_budget_s = parseNumber(a, value);
       if (!(o.time_budget_s > 0))
         throw InputError("bench planner: --time-budget must be positive, got '" + value + "'");
+    } else if (a == "--max-transition-steps") {
+      const double n = parseNumber(a, value);
+      if (n < 0 || n != std::floor(n))
+        throw InputError(
+            "bench planner: --max-transition-steps needs a non-negative integer (0: no bound), got "
+            "'" +
+            value + "'");
+      o.max_transition_steps = static_cast<int>(n);
     } else if (a == "--planner") {
       if (value != "rrtconnect" && value != "rrtstar" && value != "prmstar" && value != "bitstar")
         throw InputError(
@@ -307,6 +316,7 @@ int runPlannerBench(const std::vector<std::string>& args) {
   FootholdPlannerConfig ours_config;
   ours_config.planner = o.planner;
   ours_config.time_budget_s = o.time_budget_s;
+  ours_config.max_transition_steps = o.max_transition_steps;
   // With --out, the search trace of every plan of ours that fails goes to DIR/traces/.
   ours_config.trace = !o.out.empty();
   HeuristicPlannerConfig heuristic_config;
@@ -375,8 +385,10 @@ int runPlannerBench(const std::vector<std::string>& args) {
 
   std::printf(
       "\nfoothold planner on %d seeded variants per family (seed %llu), true-surface maps; %s with "
-      "a %.1f s budget beside the published heuristic\n",
-      o.variants, static_cast<unsigned long long>(o.seed), o.planner.c_str(), o.time_budget_s);
+      "a %.1f s budget and at most %d steps per transition (0: no bound) beside the published "
+      "heuristic\n",
+      o.variants, static_cast<unsigned long long>(o.seed), o.planner.c_str(), o.time_budget_s,
+      o.max_transition_steps);
   std::printf("%-16s %-9s %-13s %-13s %-14s %-9s %-11s %-5s %s\n", "family", "planner", "success",
               "time med/p95", "steps med[rng]", "trans.", "stab/adh", "rej.",
               "infeasible: not found, slowest");
@@ -416,6 +428,7 @@ int runPlannerBench(const std::vector<std::string>& args) {
     const nlohmann::json out = {
         {"benchmark", "planner"}, {"variants_per_family", o.variants},
         {"seed", o.seed},         {"time_budget_s", o.time_budget_s},
+        {"max_transition_steps", o.max_transition_steps},
         {"planner", o.planner},   {"baseline", o.baseline ? "heuristic" : "none"},
         {"families", families},   {"all", all},
         {"corners", corners},     {"variants", variants_json}};

@@ -47,7 +47,7 @@ class CrawlSearch {
   CrawlSearch(const MapWorld& world, const StaticStabilityChecker& stability,
               const std::vector<Eigen::Isometry3d>& poses, const Eigen::Vector3d& g,
               const FootholdPlannerConfig& cfg, std::chrono::steady_clock::time_point t0,
-              std::vector<RejectedFoothold>& rejected)
+              std::vector<RejectedFoothold>& rejected, int max_transition_steps, double budget_s)
       : world_(world),
         stability_(stability),
         poses_(poses),
@@ -58,6 +58,8 @@ class CrawlSearch {
         nominal_(world.robot().nominalFeet_base()),
         last_(static_cast<int>(poses.size()) - 1),
         cos_end_(std::cos(2.0 * cfg.goal_normal_tolerance_deg * kPi / 180.0)),
+        max_transition_steps_(max_transition_steps),
+        budget_s_(budget_s),
         arc_(poses.size(), 0.0) {
     for (size_t i = 1; i < poses.size(); ++i) {
       arc_[i] = arc_[i - 1] + (poses[i].translation() - poses[i - 1].translation()).norm() +
@@ -95,9 +97,11 @@ class CrawlSearch {
   }
 
  private:
-  // The search stops on this path: out of time, out of expansions, or stalled.
+  // The search stops on this path: out of time, out of expansions, or stalled; or it is backing
+  // up to the step that began a transition which ran over its bound.
   bool halted() const {
-    return out_.out_of_time || stalled_ || out_.stats.expansions > cfg_.max_search_expansions;
+    return out_.out_of_time || stalled_ || out_.stats.expansions > cfg_.max_search_expansions ||
+           (backjump_to_ >= 0 && static_cast<int>(out_.plan.steps.size()) > backjump_to_);
   }
   double elapsed() const {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
@@ -147,6 +151,39 @@ class CrawlSearch {
   // Lives compared as one number: reaching the end of the path beats any stride.
   double lifeValue(const Life& l) const { return l.to_end ? cfg_.stride_m + 0.1 : l.arc_m; }
 
+  // Step `step` moves a foot from `from` to `to`, giving stance `after`: the transition it begins,
+  // continues or ends. False when the transition could then no longer end within its bound (the
+  // steps it has taken plus one for each foot still on the old surface); the search then backs up
+  // to the step that began it, where the choice that made the transition long was made.
+  bool advanceTransition(const Foothold& from, const Foothold& to, const PlanStance& after,
+                         int step) {
+    if (max_transition_steps_ <= 0) return true;
+    const double cos_turn = std::cos(kPi / 4.0);
+    Transition next = transition_;
+    if (next.first_step < 0 && from.n_world.dot(to.n_world) < cos_turn) {
+      next.first_step = step;
+      next.n_old = from.n_world;
+    }
+    if (next.first_step >= 0) {
+      const int old = static_cast<int>(
+          std::count_if(after.feet.begin(), after.feet.end(),
+                        [&](const Foothold& f) { return f.n_world.dot(next.n_old) >= cos_turn; }));
+      if (old == 0) {
+        next.first_step = -1;  // every foot is across
+      } else if (step - next.first_step + 1 + old > max_transition_steps_) {
+        ++out_.stats.transition_cuts;
+        if (cfg_.trace)
+          trace("  cut: the transition begun at step " + std::to_string(next.first_step) +
+                " would take more than " + std::to_string(max_transition_steps_) +
+                " steps; backing up to it");
+        if (backjump_to_ < 0 || next.first_step < backjump_to_) backjump_to_ = next.first_step;
+        return false;
+      }
+    }
+    transition_ = next;
+    return true;
+  }
+
   void reject(Leg leg, int step, const Eigen::Vector3d& p, RejectReason r) {
     if (recorded_++ < 300 && rejected_.size() < 200000) rejected_.push_back({leg, step, p, r});
   }
@@ -159,7 +196,7 @@ class CrawlSearch {
       best_steps_ = step;
       best_partial_ = out_.plan;
     }
-    if (elapsed() > cfg_.time_budget_s) {
+    if (elapsed() > budget_s_) {
       out_.out_of_time = true;
       return false;
     }
@@ -363,13 +400,15 @@ class CrawlSearch {
     // Takes the step and searches on; false when the search must stop.
     auto take = [&](const Scored& c, const StanceEvaluation& st) -> bool {
       const Foothold& f = c.f;
-      ++tried;
-      stepped = true;
-      taken.push_back(f);
       PlanStance after = cur;
       after.T_world_base = T;
       after.feet[li] = f;
       after.q = st.q;
+      const Transition saved = transition_;
+      if (!advanceTransition(cur.feet[li], f, after, step)) return true;  // cut: try the next one
+      ++tried;
+      stepped = true;
+      taken.push_back(f);
       PlanStep ps;
       ps.leg = leg;
       ps.from = cur.feet[li];
@@ -392,6 +431,8 @@ class CrawlSearch {
       }
       out_.plan.steps.pop_back();
       out_.plan.stances.pop_back();
+      transition_ = saved;
+      if (backjump_to_ == step) backjump_to_ = -1;  // backed up to here: try the alternatives
       return !halted();
     };
     auto nearTaken = [&](const Eigen::Vector3d& p) {
@@ -500,6 +541,8 @@ class CrawlSearch {
   const std::array<Eigen::Vector3d, kNumLegs> nominal_;
   const int last_;
   const double cos_end_;
+  const int max_transition_steps_;  ///< 0: unbounded
+  const double budget_s_;           ///< the search stops this long after t0
   std::vector<double> arc_;
   std::vector<SurfaceVoxel> voxels_;
   CrawlOutcome out_;
@@ -509,6 +552,13 @@ class CrawlSearch {
   int recorded_ = 0;
   int last_progress_expansion_ = 0;
   bool stalled_ = false;
+  // The transition under way at the stance being expanded (first_step < 0: none).
+  struct Transition {
+    int first_step = -1;
+    Eigen::Vector3d n_old = Eigen::Vector3d::Zero();  ///< the normal of the surface being left
+  };
+  Transition transition_;
+  int backjump_to_ = -1;  ///< backing up to this step (a transition ran over its bound)
   std::string last_failure_ = "no leg can step";
 };
 
@@ -525,7 +575,33 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
     out.reason = "empty body path";
     return out;
   }
-  return CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected).run(start);
+  const double budget_s = config.time_budget_s;
+  if (config.max_transition_steps <= 0)
+    return CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected, 0, budget_s)
+        .run(start);
+  // The bounded search gets at most half of the time left, so that the unbounded one still has
+  // its share.
+  const double now_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  CrawlOutcome out =
+      CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected,
+                  config.max_transition_steps, now_s + 0.5 * std::max(0.0, budget_s - now_s))
+          .run(start);
+  // The bound only changes the search where it cut a branch; then the path is searched again
+  // without it (a long transition beats none). So is a search that ran out of its half of the
+  // time.
+  if (out.ok || (out.stats.transition_cuts == 0 && !out.out_of_time)) return out;
+  CrawlOutcome again =
+      CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected, 0, budget_s)
+          .run(start);
+  again.stats += out.stats;
+  ++again.stats.unbounded_searches;
+  if (config.trace) {
+    out.trace.push_back("the transition bound left no sequence: searching the path again without");
+    out.trace.insert(out.trace.end(), again.trace.begin(), again.trace.end());
+    again.trace = std::move(out.trace);
+  }
+  return again;
 }
 
 }  // namespace ferroclimb::planner_detail

@@ -106,6 +106,12 @@ struct FootholdPlannerConfig {
   /// A body path is given up (and another planned) after this many stances expanded without
   /// getting further along it than before.
   int max_stalled_expansions = 50;
+  /// A concave transition starts with a step whose foot lands on a surface turned more than 45°
+  /// from the one it left, and ends when no foot is left on that surface. The search first looks
+  /// for a sequence in which every transition takes at most this many steps (branches that can no
+  /// longer make it are cut, and the search backs up to the step that began the transition); when
+  /// there is none along a body path, it searches that path again without the bound. 0: no bound.
+  int max_transition_steps = 6;
   /// Goal: body within the goal's tolerance and its z axis within this angle of the goal normal.
   double goal_normal_tolerance_deg = 20.0;
   /// Stances with a smaller stability margin (static_stability.h) are refused: feasible is not
@@ -152,6 +158,8 @@ struct FootholdSearchStats {
   int shift_checks = 0;        ///< body shifts evaluated
   int candidates = 0;          ///< footholds tested for reachability
   int candidates_checked = 0;  ///< footholds tested for collision, swing and stance
+  int transition_cuts = 0;     ///< steps refused because a transition would exceed its bound
+  int unbounded_searches = 0;  ///< body paths searched again without the transition bound
   double time_s = 0.0;         ///< wall-clock time in the foothold search
 
   FootholdSearchStats& operator+=(const FootholdSearchStats& o) {
@@ -160,6 +168,8 @@ struct FootholdSearchStats {
     shift_checks += o.shift_checks;
     candidates += o.candidates;
     candidates_checked += o.candidates_checked;
+    transition_cuts += o.transition_cuts;
+    unbounded_searches += o.unbounded_searches;
     time_s += o.time_s;
     return *this;
   }
