@@ -425,13 +425,17 @@ int runPlannerBench(const std::vector<std::string>& args) {
       if (corner_totals.count(name))
         corners[name] = tallyJson(corner_totals[name], o.time_budget_s);
     }
-    const nlohmann::json out = {
-        {"benchmark", "planner"}, {"variants_per_family", o.variants},
-        {"seed", o.seed},         {"time_budget_s", o.time_budget_s},
-        {"max_transition_steps", o.max_transition_steps},
-        {"planner", o.planner},   {"baseline", o.baseline ? "heuristic" : "none"},
-        {"families", families},   {"all", all},
-        {"corners", corners},     {"variants", variants_json}};
+    const nlohmann::json out = {{"benchmark", "planner"},
+                                {"variants_per_family", o.variants},
+                                {"seed", o.seed},
+                                {"time_budget_s", o.time_budget_s},
+                                {"max_transition_steps", o.max_transition_steps},
+                                {"planner", o.planner},
+                                {"baseline", o.baseline ? "heuristic" : "none"},
+                                {"families", families},
+                                {"all", all},
+                                {"corners", corners},
+                                {"variants", variants_json}};
     const std::string path = (fs::path(o.out) / "planner_bench.json").string();
     writeTextAtomically(path, out.dump(2) + "\n");
     std::printf("wrote %s\n", path.c_str());

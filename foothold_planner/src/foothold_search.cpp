@@ -581,8 +581,7 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
         .run(start);
   // The bounded search gets at most half of the time left, so that the unbounded one still has
   // its share.
-  const double now_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double now_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   CrawlOutcome out =
       CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected,
                   config.max_transition_steps, now_s + 0.5 * std::max(0.0, budget_s - now_s))

@@ -128,9 +128,12 @@ TEST(FootholdPlanner, ClimbsFromTheWallOntoTheCeilingWithACheckedPlan) {
   const FootholdPlan& p = o.result.plan;
   EXPECT_EQ(feetOnNormal(p.stances.front(), {-1, 0, 0}), 4);
   EXPECT_EQ(feetOnNormal(p.stances.back(), {0, 0, -1}), 4);
+  // Every foot has to cross (4 steps); the search keeps a transition within
+  // max_transition_steps (6, as the published heuristic's) when it can.
   const int transition = transitionSteps(p, {-1, 0, 0});
   EXPECT_GE(transition, 4);
-  EXPECT_LE(transition, 8);
+  EXPECT_LE(transition, config.max_transition_steps);
+  EXPECT_EQ(o.result.search.unbounded_searches, 0);
 }
 
 TEST(FootholdPlanner, TracesTheFootholdSearchOnlyWhenAsked) {
@@ -181,11 +184,12 @@ TEST_P(ConcaveCorner, IsCrossedWithACheckedPlanThatEndsWithAllFeetOnTheNewSurfac
   EXPECT_TRUE(o.check.ok) << o.check.summary();
   EXPECT_EQ(feetOnNormal(o.result.plan.stances.front(), n_from), 4);
   EXPECT_EQ(feetOnNormal(o.result.plan.stances.back(), n_to), 4);
-  // Feet land where they can stay longest and the leg that must move steps first: 4 to 8 steps
-  // from the first foot on the new surface to the last (the depth-first crawl needed 8 to 16).
+  // From the first foot on the new surface to the last: at least 4, at most the search's bound
+  // (6; the depth-first crawl needed 8 to 16, the search by foot life without the bound up to 9).
   const int transition = transitionSteps(o.result.plan, n_from);
   EXPECT_GE(transition, 4);
-  EXPECT_LE(transition, 8);
+  EXPECT_LE(transition, config.max_transition_steps);
+  EXPECT_EQ(o.result.search.unbounded_searches, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -377,6 +381,26 @@ TEST(FootholdPlanner, LiftsASwingHigherToStepOverABar) {
   FootholdPlan flat = result.plan;
   for (PlanStep& s : flat.steps) s.swing_clearance_m = 0.0;
   EXPECT_FALSE(checkPlan(mesh, robot(), flat, std::nullopt).ok);
+}
+
+TEST(FootholdPlanner, SearchesAgainWithoutTheTransitionBoundWhenNoSequenceKeepsIt) {
+  // No transition can take fewer steps than there are feet: with a bound of 3 every crossing is
+  // cut, and the plan comes from the search of the same path without the bound.
+  FootholdPlannerConfig config;
+  config.time_budget_s = 30.0;
+  config.max_transition_steps = 3;
+  const Outcome o = planAndCheck("wall_to_ceiling", "", config);
+  ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
+  EXPECT_TRUE(o.check.ok) << o.check.summary();
+  EXPECT_GT(o.result.search.transition_cuts, 0);
+  EXPECT_GE(o.result.search.unbounded_searches, 1);
+  EXPECT_GE(transitionSteps(o.result.plan, {-1, 0, 0}), 4);
+  // Without a bound nothing is cut.
+  config.max_transition_steps = 0;
+  const Outcome u = planAndCheck("wall_to_ceiling", "", config);
+  ASSERT_EQ(u.result.status, PlanStatus::kFound) << u.result.message;
+  EXPECT_EQ(u.result.search.transition_cuts, 0);
+  EXPECT_EQ(u.result.search.unbounded_searches, 0);
 }
 
 TEST(FootholdPlanner, GivesUpABodyPathOnWhichTheSearchStallsAndPlansAnother) {
