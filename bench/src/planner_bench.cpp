@@ -159,6 +159,8 @@ struct Attempt {
   double min_stability = 0.0, min_adhesion = 0.0;
   bool checked = false, check_ok = false;
   std::string check_summary;
+  FootholdSearchStats search;
+  int body_paths = 0;
 };
 
 struct Tally {
@@ -201,6 +203,8 @@ Attempt judge(const PlanResult& r, double time_s, const SceneMesh& mesh, const R
   a.status = r.status;
   a.message = r.message;
   a.time_s = time_s;
+  a.search = r.search;
+  a.body_paths = r.body_paths;
   if (r.status != PlanStatus::kFound) return a;
   a.steps = static_cast<int>(r.plan.steps.size());
   a.transition_steps = transitionSteps(r.plan);
@@ -220,6 +224,10 @@ Attempt judge(const PlanResult& r, double time_s, const SceneMesh& mesh, const R
 nlohmann::json attemptJson(const Attempt& a) {
   nlohmann::json j = {{"status", toString(a.status)}, {"time_s", a.time_s}};
   if (!a.message.empty()) j["message"] = a.message;
+  j["body_paths"] = a.body_paths;
+  j["search"] = {{"expansions", a.search.expansions},
+                 {"transition_cuts", a.search.transition_cuts},
+                 {"unbounded_searches", a.search.unbounded_searches}};
   if (a.status == PlanStatus::kFound) {
     j["steps"] = a.steps;
     if (a.transition_steps >= 0) j["transition_steps"] = a.transition_steps;

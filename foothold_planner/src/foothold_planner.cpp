@@ -410,6 +410,8 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
   }
 
   bool out_of_time = false;
+  std::optional<FootholdPlan> fallback;  // a plan with a transition over the bound
+  int fallback_attempts_left = 0;
   for (int attempt = 0; attempt < cfg.max_body_paths; ++attempt) {
     const double left = cfg.time_budget_s - secondsSince(t0);
     if (left <= 0.0) {
@@ -502,8 +504,9 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
       if (T) poses.push_back(*T);
     }
     result.body_path_world = poses;
-    planner_detail::CrawlOutcome crawl = planner_detail::crawlAlongPath(
-        im.world, im.stability, start, poses, request.gravity_world, cfg, t0, result.rejected);
+    planner_detail::CrawlOutcome crawl =
+        planner_detail::crawlAlongPath(im.world, im.stability, start, poses, request.gravity_world,
+                                       cfg, t0, result.rejected, fallback.has_value());
     result.search += crawl.stats;
     if (cfg.trace) {
       result.trace.push_back("body path " + std::to_string(result.body_paths) + ": " +
@@ -511,10 +514,24 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
       result.trace.insert(result.trace.end(), crawl.trace.begin(), crawl.trace.end());
     }
     if (crawl.ok) {
-      result.plan = std::move(crawl.plan);
-      result.plan.body_path_world = poses;
-      return finish(PlanStatus::kFound, "");
+      crawl.plan.body_path_world = poses;
+      if (cfg.max_transition_steps <= 0 || crawl.longest_transition <= cfg.max_transition_steps) {
+        result.plan = std::move(crawl.plan);
+        return finish(PlanStatus::kFound, "");
+      }
+      // Found only with a transition over the bound: kept, while a few more body paths are
+      // searched with the bound.
+      if (!fallback) {
+        if (cfg.trace)
+          result.trace.push_back("found with a transition of " +
+                                 std::to_string(crawl.longest_transition) +
+                                 " steps; looking for one within the bound along other body paths");
+        fallback = std::move(crawl.plan);
+        fallback_attempts_left = 2;
+      }
+      continue;
     }
+    if (fallback && --fallback_attempts_left <= 0) break;
     result.plan = std::move(crawl.plan);  // the partial sequence, for pictures
     result.plan.body_path_world = poses;
     if (crawl.out_of_time) {
@@ -523,6 +540,11 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
       break;
     }
     result.message = crawl.reason;
+  }
+  if (fallback) {
+    result.plan = std::move(*fallback);
+    result.body_path_world = result.plan.body_path_world;
+    return finish(PlanStatus::kFound, "");
   }
   if (out_of_time && result.body_paths == 0)
     return finish(PlanStatus::kTimeout, "time budget spent before a body path was planned");

@@ -42,6 +42,12 @@ struct Life {
   bool to_end = false;  ///< reachable up to the end of the path
 };
 
+// A concave transition under way (FootholdPlannerConfig::max_transition_steps).
+struct Transition {
+  int first_step = -1;                              ///< the step that began it; < 0: none
+  Eigen::Vector3d n_old = Eigen::Vector3d::Zero();  ///< the normal of the surface being left
+};
+
 class CrawlSearch {
  public:
   CrawlSearch(const MapWorld& world, const StaticStabilityChecker& stability,
@@ -151,37 +157,44 @@ class CrawlSearch {
   // Lives compared as one number: reaching the end of the path beats any stride.
   double lifeValue(const Life& l) const { return l.to_end ? cfg_.stride_m + 0.1 : l.arc_m; }
 
-  // Step `step` moves a foot from `from` to `to`, giving stance `after`: the transition it begins,
-  // continues or ends. False when the transition could then no longer end within its bound (the
-  // steps it has taken plus one for each foot still on the old surface); the search then backs up
-  // to the step that began it, where the choice that made the transition long was made.
-  bool advanceTransition(const Foothold& from, const Foothold& to, const PlanStance& after,
-                         int step) {
-    if (max_transition_steps_ <= 0) return true;
-    const double cos_turn = std::cos(kPi / 4.0);
+  // The transition after step `step` moves the foot of leg index li from stance `cur` to `to`: the
+  // one it begins, continues or ends (first_step < 0: none). `overrun`: the transition could then
+  // no longer end within its bound (the steps it has taken plus one for each foot still on the
+  // old surface).
+  Transition transitionAfter(const PlanStance& cur, int li, const Foothold& to, int step,
+                             bool& overrun) const {
+    overrun = false;
     Transition next = transition_;
+    if (max_transition_steps_ <= 0) return next;
+    const double cos_turn = std::cos(kPi / 4.0);
+    const Foothold& from = cur.feet[li];
     if (next.first_step < 0 && from.n_world.dot(to.n_world) < cos_turn) {
       next.first_step = step;
       next.n_old = from.n_world;
     }
-    if (next.first_step >= 0) {
-      const int old = static_cast<int>(
-          std::count_if(after.feet.begin(), after.feet.end(),
-                        [&](const Foothold& f) { return f.n_world.dot(next.n_old) >= cos_turn; }));
-      if (old == 0) {
-        next.first_step = -1;  // every foot is across
-      } else if (step - next.first_step + 1 + old > max_transition_steps_) {
-        ++out_.stats.transition_cuts;
-        if (cfg_.trace)
-          trace("  cut: the transition begun at step " + std::to_string(next.first_step) +
-                " would take more than " + std::to_string(max_transition_steps_) +
-                " steps; backing up to it");
-        if (backjump_to_ < 0 || next.first_step < backjump_to_) backjump_to_ = next.first_step;
-        return false;
-      }
+    if (next.first_step < 0) return next;
+    int old = 0;
+    for (int i = 0; i < kNumLegs; ++i)
+      old += (i == li ? to : cur.feet[i]).n_world.dot(next.n_old) >= cos_turn;
+    if (old == 0) {
+      next.first_step = -1;  // every foot is across
+    } else if (step - next.first_step + 1 + old > max_transition_steps_) {
+      overrun = true;
     }
-    transition_ = next;
-    return true;
+    return next;
+  }
+  // A stance at which steps were cut for the transition bound found no way on: the search backs
+  // up to the step that began the transition, where the choice that made it long was made (a
+  // front foot that crossed while the hind feet were far from the corner, or one that landed so
+  // near it that it had to step again).
+  void backUpToTransitionStart(int step) {
+    if (transition_.first_step < 0) return;
+    if (cfg_.trace)
+      trace("  cut: the transition begun at step " + std::to_string(transition_.first_step) +
+            " cannot end within " + std::to_string(max_transition_steps_) + " steps from stance " +
+            std::to_string(step) + "; backing up to it");
+    if (backjump_to_ < 0 || transition_.first_step < backjump_to_)
+      backjump_to_ = transition_.first_step;
   }
 
   void reject(Leg leg, int step, const Eigen::Vector3d& p, RejectReason r) {
@@ -247,18 +260,22 @@ class CrawlSearch {
     const int j_cap =
         indexAtMost(arc_[s] + std::min(cfg_.max_shift_per_step_m,
                                        std::max(0.0, min_life - cfg_.foot_life_reserve_m)));
+    int cuts = 0;  // candidates cut for the transition bound at this stance
     for (const Leg leg : order) {
       // The longest shift first; when no foothold works after it, half of it, then none.
       int cap = std::max(s, j_cap);
       for (int attempt = 0; attempt < 3; ++attempt) {
         bool stepped = false;
         int j_used = -1;
-        if (tryLeg(cur, s, leg, cap, stepped, j_used)) return true;
+        const int cuts_before = cuts;
+        if (tryLeg(cur, s, leg, cap, stepped, j_used, cuts)) return true;
+        if (cuts_before == 0 && cuts > 0) ++out_.stats.transition_cuts;
         if (halted()) return false;
         if (stepped || j_used <= s) break;
         cap = attempt == 0 ? s + (j_used - s) / 2 : s;
       }
     }
+    if (cuts > 0) backUpToTransitionStart(step);
     ++out_.stats.backtracks;
     trace("backtrack from stance " + std::to_string(step));
     return false;
@@ -305,7 +322,9 @@ class CrawlSearch {
 
   // One step of `leg` after a body shift to at most pose j_cap, and the search on from there.
   // `stepped`: some foothold passed every check; `j_used`: the pose the body shifted to.
-  bool tryLeg(const PlanStance& cur, int s, Leg leg, int j_cap, bool& stepped, int& j_used) {
+  // `cuts`: candidates left out for the transition bound are added to it.
+  bool tryLeg(const PlanStance& cur, int s, Leg leg, int j_cap, bool& stepped, int& j_used,
+              int& cuts) {
     const int step = static_cast<int>(out_.plan.steps.size());
     const int li = index(leg);
     StanceEvaluation shift_ev, swing_ev;
@@ -358,6 +377,12 @@ class CrawlSearch {
       f.n_world = v.n_world;
       f.surface_id = world_.map().resolvePlaneId(v.plane_id);
       f.quality = v.quality;
+      bool overrun = false;
+      transitionAfter(cur, li, f, step, overrun);
+      if (overrun) {
+        ++cuts;
+        continue;
+      }
       ++out_.stats.candidates;
       const LegEvaluation le = world_.legKinematics(T, leg, f);
       if (!le.ok) {
@@ -405,7 +430,8 @@ class CrawlSearch {
       after.feet[li] = f;
       after.q = st.q;
       const Transition saved = transition_;
-      if (!advanceTransition(cur.feet[li], f, after, step)) return true;  // cut: try the next one
+      bool overrun = false;
+      transition_ = transitionAfter(cur, li, f, step, overrun);
       ++tried;
       stepped = true;
       taken.push_back(f);
@@ -552,13 +578,8 @@ class CrawlSearch {
   int recorded_ = 0;
   int last_progress_expansion_ = 0;
   bool stalled_ = false;
-  // The transition under way at the stance being expanded (first_step < 0: none).
-  struct Transition {
-    int first_step = -1;
-    Eigen::Vector3d n_old = Eigen::Vector3d::Zero();  ///< the normal of the surface being left
-  };
-  Transition transition_;
-  int backjump_to_ = -1;  ///< backing up to this step (a transition ran over its bound)
+  Transition transition_;  ///< under way at the stance being expanded
+  int backjump_to_ = -1;   ///< backing up to this step (a transition ran over its bound)
   std::string last_failure_ = "no leg can step";
 };
 
@@ -569,38 +590,66 @@ CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker&
                             const Eigen::Vector3d& gravity_world,
                             const FootholdPlannerConfig& config,
                             std::chrono::steady_clock::time_point t0,
-                            std::vector<RejectedFoothold>& rejected) {
+                            std::vector<RejectedFoothold>& rejected, bool bounded_only) {
   if (poses.empty()) {
     CrawlOutcome out;
     out.reason = "empty body path";
     return out;
   }
+  using Clock = std::chrono::steady_clock;
   const double budget_s = config.time_budget_s;
-  if (config.max_transition_steps <= 0)
-    return CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected, 0, budget_s)
-        .run(start);
-  // The bounded search gets at most half of the time left, so that the unbounded one still has
-  // its share.
-  const double now_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  CrawlOutcome out =
-      CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected,
-                  config.max_transition_steps, now_s + 0.5 * std::max(0.0, budget_s - now_s))
-          .run(start);
-  // The bound only changes the search where it cut a branch; then the path is searched again
-  // without it (a long transition beats none). So is a search that ran out of its half of the
-  // time.
-  if (out.ok || (out.stats.transition_cuts == 0 && !out.out_of_time)) return out;
-  CrawlOutcome again =
-      CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected, 0, budget_s)
-          .run(start);
-  again.stats += out.stats;
-  ++again.stats.unbounded_searches;
-  if (config.trace) {
-    out.trace.push_back("the transition bound left no sequence: searching the path again without");
-    out.trace.insert(out.trace.end(), again.trace.begin(), again.trace.end());
-    again.trace = std::move(out.trace);
+  const int bound = std::max(0, config.max_transition_steps);
+  // The path is searched with the transition bound and, when that cut something and found
+  // nothing, again without it (a long transition beats none; unless bounded_only). The bounded
+  // search gets at most half of the time left, so that the other still has its share.
+  std::vector<int> bounds = {bound};
+  if (bound > 0 && !bounded_only) bounds.push_back(0);
+  CrawlOutcome out;
+  FootholdSearchStats stats;
+  std::vector<std::string> trace;
+  for (size_t k = 0; k < bounds.size(); ++k) {
+    const bool last = k + 1 == bounds.size();
+    const double now_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double until_s = last ? budget_s : now_s + 0.5 * std::max(0.0, budget_s - now_s);
+    out = CrawlSearch(world, stability, poses, gravity_world, config, t0, rejected, bounds[k],
+                      until_s)
+              .run(start);
+    stats += out.stats;
+    if (k > 0) ++stats.unbounded_searches;
+    if (config.trace) trace.insert(trace.end(), out.trace.begin(), out.trace.end());
+    // A bounded search that cut nothing was the unbounded search; not so one that ran out of its
+    // half of the time.
+    if (out.ok || last || (out.stats.transition_cuts == 0 && !out.out_of_time)) break;
+    if (config.trace)
+      trace.push_back("the transition bound left no sequence: searching the path again without it");
   }
-  return again;
+  out.stats = stats;
+  out.trace = std::move(trace);
+  if (out.ok) out.longest_transition = longestTransition(out.plan);
+  return out;
+}
+
+int longestTransition(const FootholdPlan& plan) {
+  if (plan.stances.empty()) return 0;
+  const double cos_turn = std::cos(kPi / 4.0);
+  std::array<Foothold, kNumLegs> feet = plan.stances.front().feet;
+  int longest = 0, first = -1;
+  Eigen::Vector3d n_old = Eigen::Vector3d::Zero();
+  for (size_t k = 0; k < plan.steps.size(); ++k) {
+    const PlanStep& st = plan.steps[k];
+    Foothold& foot = feet[index(st.leg)];
+    if (first < 0 && foot.n_world.dot(st.to.n_world) < cos_turn) {
+      first = static_cast<int>(k);
+      n_old = foot.n_world;
+    }
+    foot = st.to;
+    if (first < 0) continue;
+    longest = std::max(longest, static_cast<int>(k) - first + 1);
+    if (std::none_of(feet.begin(), feet.end(),
+                     [&](const Foothold& f) { return f.n_world.dot(n_old) >= cos_turn; }))
+      first = -1;
+  }
+  return longest;
 }
 
 }  // namespace ferroclimb::planner_detail

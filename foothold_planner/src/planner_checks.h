@@ -91,13 +91,23 @@ struct CrawlOutcome {
   FootholdPlan plan;
   FootholdSearchStats stats;
   std::vector<std::string> trace;  ///< with FootholdPlannerConfig::trace
+  /// Steps of the plan's longest concave transition (FootholdPlannerConfig::max_transition_steps
+  /// says how they are counted); 0 when it has none.
+  int longest_transition = 0;
 };
 
+/// The foothold search along one body path. With bounded_only, the path is not searched again
+/// without the transition bound when the bounded searches find nothing.
 CrawlOutcome crawlAlongPath(const MapWorld& world, const StaticStabilityChecker& stability,
                             const PlanStance& start, const std::vector<Eigen::Isometry3d>& poses,
                             const Eigen::Vector3d& gravity_world,
                             const FootholdPlannerConfig& config,
                             std::chrono::steady_clock::time_point t0,
-                            std::vector<RejectedFoothold>& rejected);
+                            std::vector<RejectedFoothold>& rejected, bool bounded_only = false);
+
+/// Steps of the longest concave transition in a plan: from a step whose foot lands on a surface
+/// turned more than 45° from the one it left to the step after which no foot is left on that
+/// surface (a transition still under way at the end counts to the end).
+int longestTransition(const FootholdPlan& plan);
 
 }  // namespace ferroclimb::planner_detail

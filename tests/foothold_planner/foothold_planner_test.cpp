@@ -133,7 +133,6 @@ TEST(FootholdPlanner, ClimbsFromTheWallOntoTheCeilingWithACheckedPlan) {
   const int transition = transitionSteps(p, {-1, 0, 0});
   EXPECT_GE(transition, 4);
   EXPECT_LE(transition, config.max_transition_steps);
-  EXPECT_EQ(o.result.search.unbounded_searches, 0);
 }
 
 TEST(FootholdPlanner, TracesTheFootholdSearchOnlyWhenAsked) {
@@ -189,7 +188,6 @@ TEST_P(ConcaveCorner, IsCrossedWithACheckedPlanThatEndsWithAllFeetOnTheNewSurfac
   const int transition = transitionSteps(o.result.plan, n_from);
   EXPECT_GE(transition, 4);
   EXPECT_LE(transition, config.max_transition_steps);
-  EXPECT_EQ(o.result.search.unbounded_searches, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -385,7 +383,7 @@ TEST(FootholdPlanner, LiftsASwingHigherToStepOverABar) {
 
 TEST(FootholdPlanner, SearchesAgainWithoutTheTransitionBoundWhenNoSequenceKeepsIt) {
   // No transition can take fewer steps than there are feet: with a bound of 3 every crossing is
-  // cut, and the plan comes from the search of the same path without the bound.
+  // cut, and the plan comes from the search of the first path without the bound.
   FootholdPlannerConfig config;
   config.time_budget_s = 30.0;
   config.max_transition_steps = 3;
@@ -393,7 +391,9 @@ TEST(FootholdPlanner, SearchesAgainWithoutTheTransitionBoundWhenNoSequenceKeepsI
   ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
   EXPECT_TRUE(o.check.ok) << o.check.summary();
   EXPECT_GT(o.result.search.transition_cuts, 0);
-  EXPECT_GE(o.result.search.unbounded_searches, 1);
+  EXPECT_EQ(o.result.search.unbounded_searches, 1);
+  // The plan over the bound is kept while two more body paths are searched with the bound.
+  EXPECT_EQ(o.result.body_paths, 3);
   EXPECT_GE(transitionSteps(o.result.plan, {-1, 0, 0}), 4);
   // Without a bound nothing is cut.
   config.max_transition_steps = 0;

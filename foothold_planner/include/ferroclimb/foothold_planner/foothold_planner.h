@@ -108,9 +108,11 @@ struct FootholdPlannerConfig {
   int max_stalled_expansions = 50;
   /// A concave transition starts with a step whose foot lands on a surface turned more than 45°
   /// from the one it left, and ends when no foot is left on that surface. The search first looks
-  /// for a sequence in which every transition takes at most this many steps (branches that can no
-  /// longer make it are cut, and the search backs up to the step that began the transition); when
-  /// there is none along a body path, it searches that path again without the bound. 0: no bound.
+  /// for a sequence in which every transition takes at most this many steps: steps after which a
+  /// transition can no longer end within it are cut, and the search backs up to the step that
+  /// began the transition. When that finds nothing along a body path, the path is searched again
+  /// without the bound; a plan found so is kept while up to two more body paths are searched
+  /// with the bound. 0: no bound.
   int max_transition_steps = 6;
   /// Goal: body within the goal's tolerance and its z axis within this angle of the goal normal.
   double goal_normal_tolerance_deg = 20.0;
@@ -158,9 +160,11 @@ struct FootholdSearchStats {
   int shift_checks = 0;        ///< body shifts evaluated
   int candidates = 0;          ///< footholds tested for reachability
   int candidates_checked = 0;  ///< footholds tested for collision, swing and stance
-  int transition_cuts = 0;     ///< steps refused because a transition would exceed its bound
-  int unbounded_searches = 0;  ///< body paths searched again without the transition bound
-  double time_s = 0.0;         ///< wall-clock time in the foothold search
+  int transition_cuts = 0;     ///< stances at which footholds were cut for the transition bound
+  /// Body paths searched again without the transition bound
+  /// (FootholdPlannerConfig::max_transition_steps).
+  int unbounded_searches = 0;
+  double time_s = 0.0;  ///< wall-clock time in the foothold search
 
   FootholdSearchStats& operator+=(const FootholdSearchStats& o) {
     expansions += o.expansions;
