@@ -357,6 +357,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     return im.bodyStateValid(request.goal_position_world, psi, ref);
   };
   auto wrap = [](double a) { return std::atan2(std::sin(a), std::cos(a)); };
+  double turn_free_nearest = psi_start;
   {
     Eigen::Vector3d travel = request.goal_position_world - p_start;
     travel -= travel.dot(n_goal) * n_goal;
@@ -373,6 +374,7 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     std::sort(turn_free.begin(), turn_free.end(), [&](double a, double b) {
       return std::abs(wrap(a - psi_travel)) < std::abs(wrap(b - psi_travel));
     });
+    turn_free_nearest = turn_free.front();
     for (double psi : turn_free) {
       if (goalOk(psi)) {
         goal_psis.push_back(psi);
@@ -385,10 +387,21 @@ PlanResult FootholdPlanner::plan(const PlanRequest& request) const {
     }
   }
   if (goal_psis.empty()) {
+    // Why not, at the turn-free heading nearest the direction of travel.
+    const double psi = turn_free_nearest;
+    const auto T = im.bodyPose(request.goal_position_world, psi, nullptr, ref);
+    std::string why = im.bodyStateProblem(request.goal_position_world, psi, ref);
+    if (why.empty() && T)
+      why = "its normal is " +
+            std::to_string(static_cast<int>(std::lround(
+                std::acos(std::clamp(T->linear().col(2).dot(n_goal), -1.0, 1.0)) * 180.0 / kPi))) +
+            " deg from the goal's";
     return finish(PlanStatus::kInvalidGoal,
                   "no body pose at the goal with its normal within " +
                       std::to_string(cfg.goal_normal_tolerance_deg) +
-                      " deg of the goal's where the body is free and every leg can stand");
+                      " deg of the goal's where the body is free and every leg can stand (at the "
+                      "heading of travel: " +
+                      why + ")");
   }
   // Headings between the start's and the goal's, widened by heading_window_rad: the body is
   // four-fold symmetric, so turning more is never needed to reach a turn-free goal heading.

@@ -28,6 +28,13 @@ double rotationAngle(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
 }
 
+std::string fixed1(double v) {
+  std::ostringstream o;
+  o.precision(1);
+  o << std::fixed << v;
+  return o.str();
+}
+
 std::string format3(const Eigen::Vector3d& v) {
   std::ostringstream o;
   o.precision(3);
@@ -75,6 +82,7 @@ class CrawlSearch {
 
   CrawlOutcome run(const PlanStance& start) {
     const auto tc = std::chrono::steady_clock::now();
+    last_progress_s_ = elapsed();
     out_.plan.stances.push_back(start);
     out_.plan.swing_clearance_m = cfg_.swing_clearance_m;
     best_partial_ = out_.plan;
@@ -91,9 +99,9 @@ class CrawlSearch {
       out_.reason = "time budget spent; got " + std::to_string(pct) + " % along the body path";
     } else if (stalled_) {
       out_.reason = "the search stalled (" + std::to_string(cfg_.max_stalled_expansions) +
-                    " stances expanded without getting further); got " +
-                    std::to_string(best_steps_) + " steps, " + std::to_string(pct) +
-                    " % along the body path (last: " + last_failure_ + ")";
+                    " stances expanded or " + fixed1(cfg_.max_stalled_s) +
+                    " s without getting further); got " + std::to_string(best_steps_) + " steps, " +
+                    std::to_string(pct) + " % along the body path (last: " + last_failure_ + ")";
     } else {
       out_.reason = "no step sequence found (" + std::to_string(out_.stats.expansions) +
                     " stances expanded); got " + std::to_string(best_steps_) + " steps, " +
@@ -203,7 +211,10 @@ class CrawlSearch {
 
   bool search(const PlanStance& cur, int s, int last_leg) {
     const int step = static_cast<int>(out_.plan.steps.size());
-    if (arc_[s] > best_progress_) last_progress_expansion_ = out_.stats.expansions;
+    if (arc_[s] > best_progress_) {
+      last_progress_expansion_ = out_.stats.expansions;
+      last_progress_s_ = elapsed();
+    }
     if (arc_[s] > best_progress_ || (arc_[s] == best_progress_ && step > best_steps_)) {
       best_progress_ = arc_[s];
       best_steps_ = step;
@@ -215,7 +226,8 @@ class CrawlSearch {
     }
     if (step >= cfg_.max_steps || ++out_.stats.expansions > cfg_.max_search_expansions)
       return false;
-    if (out_.stats.expansions - last_progress_expansion_ > cfg_.max_stalled_expansions) {
+    if (out_.stats.expansions - last_progress_expansion_ > cfg_.max_stalled_expansions ||
+        (cfg_.max_stalled_s > 0.0 && elapsed() - last_progress_s_ > cfg_.max_stalled_s)) {
       stalled_ = true;  // backtracking on this path has stopped paying: try another one
       return false;
     }
@@ -577,6 +589,7 @@ class CrawlSearch {
   int best_steps_ = 0;
   int recorded_ = 0;
   int last_progress_expansion_ = 0;
+  double last_progress_s_ = 0.0;  ///< elapsed() when the search last got further
   bool stalled_ = false;
   Transition transition_;  ///< under way at the stance being expanded
   int backjump_to_ = -1;   ///< backing up to this step (a transition ran over its bound)

@@ -122,6 +122,10 @@ TEST(FootholdPlanner, ClimbsFromTheWallOntoTheCeilingWithACheckedPlan) {
   // The planner's budget is wall-clock time; under ctest -j with other tests running the default
   // was too short for some seeds (a found plan returns as soon as it is checked).
   config.time_budget_s = 30.0;
+  // Load-independent: the first body path found (not one refined for wall-clock time) and no
+  // stall rule by time, so that the transition's bound is tested, not the machine's load.
+  config.body_path_refine_s = 0.0;
+  config.max_stalled_s = 0.0;
   const Outcome o = planAndCheck("wall_to_ceiling", "", config);
   ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
   EXPECT_TRUE(o.check.ok) << o.check.summary();
@@ -177,7 +181,9 @@ class ConcaveCorner
 TEST_P(ConcaveCorner, IsCrossedWithACheckedPlanThatEndsWithAllFeetOnTheNewSurface) {
   const auto& [scene, n_from, n_to] = GetParam();
   FootholdPlannerConfig config;
-  config.time_budget_s = 30.0;  // some seeds need several body paths (docs/PLANNER.md)
+  config.time_budget_s = 30.0;      // some seeds need several body paths (docs/PLANNER.md)
+  config.body_path_refine_s = 0.0;  // load-independent, as above
+  config.max_stalled_s = 0.0;
   const Outcome o = planAndCheck(scene, "", config);
   ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
   EXPECT_TRUE(o.check.ok) << o.check.summary();

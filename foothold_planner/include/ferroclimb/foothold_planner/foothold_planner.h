@@ -106,6 +106,9 @@ struct FootholdPlannerConfig {
   /// A body path is given up (and another planned) after this many stances expanded without
   /// getting further along it than before.
   int max_stalled_expansions = 50;
+  /// ... or after this long without getting further (0: no limit): where every stance is costly
+  /// (thousands of candidates colliding) 50 expansions took 6 s of a 10 s budget.
+  double max_stalled_s = 2.5;
   /// A concave transition starts with a step whose foot lands on a surface turned more than 45°
   /// from the one it left, and ends when no foot is left on that surface. The search first looks
   /// for a sequence in which every transition takes at most this many steps: steps after which a
