@@ -1,5 +1,6 @@
 #include "ferroclimb/locomotion/gait_schedule.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -17,6 +18,25 @@ double rotationAngle(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(Eigen::Quaterniond(a.linear()).conjugate() *
                            Eigen::Quaterniond(b.linear()))
       .angle();
+}
+
+// The highest joint speed of `leg` following `swing` with the body at `T_world_base` (sampled; the
+// joint speeds scale with 1 / duration, the path's timing keeping its shape).
+double peakSwingJointSpeed(const SwingTrajectory& swing, const LegKinematics& leg,
+                           const Eigen::Isometry3d& T_world_base) {
+  constexpr int kSamples = 40;
+  const Eigen::Isometry3d T_base_world = T_world_base.inverse();
+  double peak = 0.0;
+  for (int i = 1; i < kSamples; ++i) {
+    const PointReference ref = swing.at(swing.duration_s() * i / kSamples);
+    const IkResult ik = leg.inverse(T_base_world * ref.p);
+    if (ik.status != IkStatus::kOk) continue;
+    const Eigen::FullPivLU<Eigen::Matrix3d> lu(leg.jacobian(ik.q));
+    if (!lu.isInvertible()) continue;
+    const Eigen::Vector3d dq = lu.solve(T_base_world.linear() * ref.v);
+    peak = std::max(peak, dq.cwiseAbs().maxCoeff());
+  }
+  return peak;
 }
 
 }  // namespace
@@ -45,6 +65,11 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
   if (!(config_.ground_shift_into_swing >= 0.0 && config_.ground_shift_into_swing < 1.0)) {
     throw InputError("gait: ground_shift_into_swing must be in [0, 1)");
   }
+  if (!(config_.swing_max_joint_speed_fraction > 0.0)) {
+    throw InputError("gait: swing_max_joint_speed_fraction must be > 0");
+  }
+  const double max_joint_speed_rad_s =
+      config_.swing_max_joint_speed_fraction * robot.actuator().max_speed_rad_s;
   double t = start_time_s;
   auto shiftDuration = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                            double minimum_s) {
@@ -56,7 +81,18 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
     const PlanStep& step = plan_.steps[k];
     const bool ground = groundStance(static_cast<int>(k));
     const double four_feet = ground ? config_.four_feet_ground_s : config_.four_feet_climbing_s;
-    const double swing_s = config_.swingDuration(ground);
+    const SwingTiming timing =
+        ground ? SwingTiming::kTrapezoidArcLength : SwingTiming::kMinJerkParameter;
+    const Eigen::Vector3d p_from = ankleOf(step.from, foot_length_m_);
+    const Eigen::Vector3d p_to = ankleOf(step.to, foot_length_m_);
+    const double clearance = plan_.swingClearance_m(step);
+    double swing_s = config_.swingDuration(ground);
+    // Stretched when the nominal duration asks the joints for more than the motors give.
+    const double peak_rad_s =
+        peakSwingJointSpeed(SwingTrajectory(p_from, step.from.n_world, p_to, step.to.n_world,
+                                            clearance, swing_s, timing),
+                            robot.leg(step.leg), step.T_world_base);
+    swing_s = std::max(swing_s, swing_s * peak_rad_s / max_joint_speed_rad_s);
     // The part of the swing the body motion may use (ground only), and the phase with four feet
     // down: at least the four-feet time, longer when the motion needs more than both together.
     const double into_swing = ground ? config_.ground_shift_into_swing * swing_s : 0.0;
@@ -67,10 +103,8 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
     t += shift;
     phases_.push_back({PhaseType::kSwing, static_cast<int>(k), t, t + swing_s, swing_s});
     t += swing_s;
-    swings_.emplace_back(
-        ankleOf(step.from, foot_length_m_), step.from.n_world, ankleOf(step.to, foot_length_m_),
-        step.to.n_world, plan_.swingClearance_m(step), swing_s,
-        ground ? SwingTiming::kTrapezoidArcLength : SwingTiming::kMinJerkParameter);
+    swings_.emplace_back(p_from, step.from.n_world, p_to, step.to.n_world, clearance, swing_s,
+                         timing);
   }
   const Eigen::Isometry3d& last =
       plan_.steps.empty() ? plan_.stances.front().T_world_base : plan_.steps.back().T_world_base;

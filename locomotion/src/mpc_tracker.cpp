@@ -133,7 +133,11 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
       lr.n_world = ref.n_world;
       lr.p_world_foot = ref.ankle_world.p - foot_length * ref.n_world;
       lr.v_world_foot = ref.ankle_world.v;
-      lr.friction_coefficient = mp.friction_coefficient();
+      // A pad on the passive ankle tips over an edge once the shear at the ankle, foot_length
+      // above the face, moves the centre of pressure off the pad: |f_t| L > r (f_n + F_mag). With
+      // r / L = 0.5 below μ = 0.57 that binds first; freshly landed feet without adhesion, loaded
+      // to the friction cone, rolled onto an edge and peeled off the wall.
+      lr.friction_coefficient = std::min(mp.friction_coefficient(), mp.pad_radius_m / foot_length);
       // Adhesion the magnet will have then, by the commands sent and planned.
       double adhesion = 0.0;
       if (held_now) {
@@ -253,7 +257,16 @@ void MpcTracker::stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since
                    Eigen::Quaterniond(Eigen::AngleAxisd(rotation.norm(), rotation.normalized()));
   }
   const Eigen::Matrix3d R = q_world_base.toRotationMatrix();
-  const Eigen::Vector3d r_world = held_at_solve_[i] - p;
+  Eigen::Vector3d held = held_at_solve_[i];
+  if (in.press_weight[i] > 0.0) {
+    // Pressed on towards the surface, never pulled back from it: the solve holds the ankle where
+    // it measured it, which for a pad resting on an edge is where the pad stays tilted, holding
+    // little and rolling over under the shear the plan gives the foot once it is magnetised.
+    const Eigen::Vector3d& n = in.press_n_world[i];
+    const double beyond = n.dot(held - in.press_ankle_world[i]);
+    if (beyond > 0.0) held -= in.press_weight[i] * beyond * n;
+  }
+  const Eigen::Vector3d r_world = held - p;
   const Eigen::Vector3d p_base_ankle = R.transpose() * r_world;
   Eigen::Vector3d q = q_at_solve_[i] + dq_solution_[i] * s;
   if (!ankleIkFrom(robot_.leg(leg), p_base_ankle, &q)) {

@@ -39,6 +39,12 @@ struct GaitConfig {
   /// tangential force at the feet. Walls and ceilings keep the plan's shift-then-swing, with three
   /// feet on their magnets through every swing.
   double ground_shift_into_swing = 0.6;
+  /// A swing lasts at least as long as keeps the leg's joints, following the trajectory under the
+  /// step's body pose, at or below this fraction of the actuators' speed limit. The planner's
+  /// corner steps (up to 0.45 m) asked up to 30 rad/s in 0.4 s against the motors' 10.5 rad/s:
+  /// the foot lagged its path and landed off target. The built-in crawls peak at 7.9 (wall,
+  /// ceiling) and 10.2 rad/s (ground) and keep their durations.
+  double swing_max_joint_speed_fraction = 1.0;
   /// Shifts last at least distance / max_body_speed and angle / max_body_rate (mean values).
   double max_body_speed_m_s = 0.4;
   double max_body_rate_rad_s = 0.6;
