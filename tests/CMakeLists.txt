@@ -44,7 +44,7 @@ ferroclimb_add_tests(sim LIBS ferroclimb::sim ferroclimb::datasets ferroclimb::p
 ferroclimb_add_tests(drivers LIBS ferroclimb::drivers)
 ferroclimb_add_tests(locomotion LIBS ferroclimb::locomotion ferroclimb::datasets)
 ferroclimb_add_tests(closed_loop LIBS ferroclimb::closed_loop ferroclimb::datasets ferroclimb::sim
-  ferroclimb::locomotion)
+  ferroclimb::locomotion ferroclimb::foothold_planner)
 ferroclimb_add_tests(apps LIBS ferroclimb::core nlohmann_json::nlohmann_json)
 
 # The install rule and the exported package config: a separate project builds against the installed tree.
