@@ -96,8 +96,6 @@ struct CrawlController::Impl {
   std::array<Eigen::Vector3d, kNumLegs> q_hold{};
   /// Where each stance ankle is held (the planned ankle, or where a late foot touched).
   std::array<Eigen::Vector3d, kNumLegs> stance_ankle{};
-  /// Where the MPC presses a landed foot's ankle to while it settles (its pad flattened).
-  std::array<Eigen::Vector3d, kNumLegs> press_ankle{};
   std::array<double, kNumLegs> touchdown_time{};
   /// Legs the estimator takes as fixed points: in stance and settled since touchdown.
   std::array<bool, kNumLegs> anchored{};
@@ -336,11 +334,6 @@ struct CrawlController::Impl {
         const double wanted = std::max(0.0, flatten) + config.touchdown_press_m;
         const double press = short_by > 0.0 ? std::min(short_by, wanted) : wanted;
         stance_ankle[index(leg)] = touched - press * n_to;
-        // The MPC's stance set-point is pressed only by what flattening the pad needs: the extra
-        // press is a force its plan does not know of.
-        const double flatten_only = std::max(0.0, flatten);
-        press_ankle[index(leg)] =
-            touched - (short_by > 0.0 ? std::min(short_by, flatten_only) : flatten_only) * n_to;
         touchdown_time[index(leg)] = t;
         if (on_sent_step < p.step) {
           commandMagnet(leg, true, t);
@@ -462,16 +455,6 @@ struct CrawlController::Impl {
     in.allowed_adhesion_N = [this](Leg leg, double when, double quality) {
       return allowedAdhesion(leg, when, quality);
     };
-    const PlanStance& ps = phaseStance();
-    for (Leg leg : kAllLegs) {
-      const int i = index(leg);
-      // Pressed while it settles, then the press fades out as the foot takes its load.
-      const double since = t - touchdown_time[i] - config.touchdown_settle_s;
-      in.press_weight[i] =
-          stance[i] ? 1.0 - std::clamp(since / config.load_transfer_s, 0.0, 1.0) : 0.0;
-      in.press_ankle_world[i] = press_ankle[i];
-      in.press_n_world[i] = ps.feet[i].n_world.normalized();
-    }
     const MpcTrackerOutput& out = mpc->update(in);
     telemetry.mpc_solved_this_tick = out.solved_this_tick;
     telemetry.mpc_solve_ms = out.solve_ms;
@@ -528,7 +511,6 @@ void CrawlController::start(const RobotMeasurement& m) {
   }
   d.estimator.reset(ankles);
   d.stance_ankle = ankles;
-  d.press_ankle = ankles;
   d.anchored.fill(true);
   d.touchdown_time.fill(-1e9);
   d.telemetry.estimate = d.estimator.update(m, d.anchored);

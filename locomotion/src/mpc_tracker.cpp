@@ -257,16 +257,7 @@ void MpcTracker::stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since
                    Eigen::Quaterniond(Eigen::AngleAxisd(rotation.norm(), rotation.normalized()));
   }
   const Eigen::Matrix3d R = q_world_base.toRotationMatrix();
-  Eigen::Vector3d held = held_at_solve_[i];
-  if (in.press_weight[i] > 0.0) {
-    // Pressed on towards the surface, never pulled back from it: the solve holds the ankle where
-    // it measured it, which for a pad resting on an edge is where the pad stays tilted, holding
-    // little and rolling over under the shear the plan gives the foot once it is magnetised.
-    const Eigen::Vector3d& n = in.press_n_world[i];
-    const double beyond = n.dot(held - in.press_ankle_world[i]);
-    if (beyond > 0.0) held -= in.press_weight[i] * beyond * n;
-  }
-  const Eigen::Vector3d r_world = held - p;
+  const Eigen::Vector3d r_world = held_at_solve_[i] - p;
   const Eigen::Vector3d p_base_ankle = R.transpose() * r_world;
   Eigen::Vector3d q = q_at_solve_[i] + dq_solution_[i] * s;
   if (!ankleIkFrom(robot_.leg(leg), p_base_ankle, &q)) {

@@ -31,12 +31,6 @@ struct MpcTrackerInput {
   /// Allowed normal pull of a stance foot's magnet at a (future) time by the commands already sent:
   /// (leg, time, quality) → N, capacity × quality ÷ safety factor.
   std::function<double(Leg, double, double)> allowed_adhesion_N;
-  /// A foot that just landed (maybe on an edge of its pad) is pressed onto the surface: its stance
-  /// set-point goes no less far along the surface normal than this ankle position, with this
-  /// weight (1 while it settles, fading to 0 as it takes its load; 0 for settled feet).
-  std::array<Eigen::Vector3d, kNumLegs> press_ankle_world{};
-  std::array<Eigen::Vector3d, kNumLegs> press_n_world{};
-  std::array<double, kNumLegs> press_weight{};
 };
 
 struct MpcTrackerOutput {

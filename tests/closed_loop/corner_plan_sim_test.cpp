@@ -1,8 +1,7 @@
 // The foothold planner's plan down a concave wall-to-floor corner, planned on the scene's true
 // surfaces, walked by the MPC in the MuJoCo simulation to the goal. Before the corner fixes in
 // locomotion/ (swings stretched to the motors' speed, the MPC's cone within the pad's tipping
-// limit, a landed foot pressed until its pad is flat) this plan ended in a fall after 3 of its 9
-// steps (a leg touched the structure at 3.3 s).
+// limit) this plan ended in a fall after 3 of its 9 steps (a leg touched the structure at 3.3 s).
 
 #include <gtest/gtest.h>
 
