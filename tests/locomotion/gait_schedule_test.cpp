@@ -127,6 +127,37 @@ TEST(GaitSchedule, RetimingALateTouchdownDelaysEverythingAfterWithoutAJump) {
   EXPECT_LT(f.ankle_world.v.dot(f.n_world), 0.0);
 }
 
+TEST(GaitSchedule, SwingsTooFastForTheMotorsAreStretchedToTheirSpeedLimit) {
+  // The wall crawl's 0.26 m steps in 0.12 s would need about 3 × the motors' 100 rpm.
+  GaitConfig config;
+  config.swing_duration_s = 0.12;
+  const GaitSchedule schedule = scheduleFor("wall", config);
+  const RobotModel& robot = referenceRobot();
+  const double limit = robot.actuator().max_speed_rad_s;
+  int stretched = 0;
+  for (const GaitPhase& p : schedule.phases()) {
+    if (p.type != PhaseType::kSwing) continue;
+    const PlanStep& step = schedule.plan().steps[p.step];
+    EXPECT_GE(p.end_s - p.start_s, config.swing_duration_s - 1e-12);
+    if (p.end_s - p.start_s > config.swing_duration_s + 1e-3) ++stretched;
+    // Joint speeds along the swing under the step's body pose, by finite differences.
+    const Eigen::Isometry3d T_base_world = step.T_world_base.inverse();
+    const double dt = 1e-3;
+    double peak = 0.0;
+    for (double t = p.start_s + dt; t < p.end_s - dt; t += 0.01) {
+      const IkResult a =
+          robot.leg(step.leg).inverse(T_base_world * schedule.foot(step.leg, t).ankle_world.p);
+      const IkResult b =
+          robot.leg(step.leg).inverse(T_base_world * schedule.foot(step.leg, t + dt).ankle_world.p);
+      if (a.status != IkStatus::kOk || b.status != IkStatus::kOk) continue;
+      peak = std::max(peak, ((b.q - a.q) / dt).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(peak, 1.02 * limit) << "step " << p.step;
+    EXPECT_GT(peak, 0.5 * limit) << "step " << p.step << ": stretched no more than needed";
+  }
+  EXPECT_GT(stretched, 0);
+}
+
 TEST(GaitSchedule, RejectsAnInconsistentPlan) {
   FootholdPlan plan = crawlOnScene(storedScene("flat_ground"));
   plan.stances.pop_back();
