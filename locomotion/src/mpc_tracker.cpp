@@ -133,7 +133,11 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in) {
       lr.n_world = ref.n_world;
       lr.p_world_foot = ref.ankle_world.p - foot_length * ref.n_world;
       lr.v_world_foot = ref.ankle_world.v;
-      lr.friction_coefficient = mp.friction_coefficient();
+      // A pad on the passive ankle tips over an edge once the shear at the ankle, foot_length
+      // above the face, moves the centre of pressure off the pad: |f_t| L > r (f_n + F_mag). With
+      // r / L = 0.5 below μ = 0.57 that binds first; freshly landed feet without adhesion, loaded
+      // to the friction cone, rolled onto an edge and peeled off the wall.
+      lr.friction_coefficient = std::min(mp.friction_coefficient(), mp.pad_radius_m / foot_length);
       // Adhesion the magnet will have then, by the commands sent and planned.
       double adhesion = 0.0;
       if (held_now) {
