@@ -29,6 +29,7 @@ TEST(CornerPlanSim, MpcWalksThePlannersWallToGroundPlanToTheGoal) {
   // time, so its plan depends on the machine's load. (The seed holds for the first plan of a
   // process, as here: ctest runs each test on its own.)
   config.body_path_refine_s = 0.0;
+  config.max_stalled_s = 0.0;  // nor does the foothold search give a path up after a time
   FootholdPlanner planner(robot, map, config);
   const PlanResult planned = planner.plan(makePlanRequest(scene, map, robot, "", ""));
   ASSERT_EQ(planned.status, PlanStatus::kFound) << planned.message;
