@@ -121,10 +121,12 @@ struct FootholdPlannerConfig {
   double goal_normal_tolerance_deg = 20.0;
   /// Stances with a smaller stability margin (static_stability.h) are refused: feasible is not
   /// enough to plan on.
-  double min_stability_margin = 0.05;
+  double min_stability_margin = 0.1;
   /// Likewise for the adhesion margin (the magnets' pull already counts only capacity ÷ safety
-  /// factor; this keeps the worst pull a little below that).
-  double min_adhesion_margin = 0.05;
+  /// factor; this keeps the worst pull below that). Both were 0.05: the controller's support check
+  /// then refused releases on corner stances when the body sat 1-2 cm off its planned pose, and 3
+  /// of 12 corner plans walked to the goal in simulation (6 of 12 at 0.1; docs/PLANNER.md).
+  double min_adhesion_margin = 0.1;
   /// Body shifts and footholds whose stability and adhesion margins both reach this are taken
   /// before those that only reach the minimum (the furthest shift with these margins, then the
   /// furthest feasible one).
