@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "ferroclimb/core/atomic_file.h"
 #include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/pad_landing.h"
 #include "ferroclimb/datasets/scene_mesh.h"
 #include "ferroclimb/foothold_planner/foothold_planner.h"
 #include "ferroclimb/foothold_planner/plan_3d_image.h"
@@ -64,15 +65,13 @@ nlohmann::json footJson(const Foothold& f) {
           {"quality", f.quality}};
 }
 
-/// Ankle tilt the foot of `s` lands with (the pad meets the surface tilted by it): the leg's
-/// preferred IK branch at the step's body pose; NaN where the IK finds none.
+/// Tilt the pad of `s` lands with, tibia against the surface normal at the touchdown short of the
+/// foothold (core/pad_landing.h), the step's body pose, the leg's preferred IK branch; NaN where
+/// the leg does not reach it.
 double landingTilt_rad(const RobotModel& robot, const PlanStep& s) {
-  const Eigen::Isometry3d T_base_world = s.T_world_base.inverse();
-  const Eigen::Vector3d n_base = T_base_world.linear() * s.to.n_world.normalized();
-  const LegKinematics& kin = robot.leg(s.leg);
-  const IkResult ik = kin.inverseFoot(T_base_world * s.to.p_world, n_base);
-  if (ik.status != IkStatus::kOk) return std::numeric_limits<double>::quiet_NaN();
-  return kin.ankleTilt_rad(ik.q, n_base);
+  const PadLanding landing = padLanding(robot.leg(s.leg), s.T_world_base, s.to.p_world,
+                                        s.to.n_world, robot.magnet().pad_radius_m);
+  return landing.ok ? landing.tilt_rad : std::numeric_limits<double>::quiet_NaN();
 }
 
 nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::string& scene,

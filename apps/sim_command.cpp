@@ -126,7 +126,8 @@ std::string traceCsv(const SimRunResult& r) {
   for (Leg leg : kAllLegs) {
     const std::string l = toString(leg);
     out << "," << l << "_x_m," << l << "_y_m," << l << "_z_m," << l << "_contact," << l
-        << "_stance," << l << "_normal_N," << l << "_tangential_N," << l << "_capacity_N";
+        << "_stance," << l << "_normal_N," << l << "_tangential_N," << l << "_capacity_N," << l
+        << "_pad_tilt_deg";
   }
   for (int j = 0; j < kNumJoints; ++j) out << ",tau" << j << "_Nm";
   for (int j = 0; j < kNumJoints; ++j) out << ",dq" << j << "_rad_s";
@@ -140,7 +141,8 @@ std::string traceCsv(const SimRunResult& r) {
     for (const FootSample& f : s.feet) {
       out << "," << f.p_world_foot.x() << "," << f.p_world_foot.y() << "," << f.p_world_foot.z()
           << "," << f.contact << "," << f.planned_stance << "," << f.normal_N << ","
-          << f.tangential_N << "," << f.capacity_N;
+          << f.tangential_N << "," << f.capacity_N << ",";
+      if (std::isfinite(f.pad_tilt_rad)) out << f.pad_tilt_rad * 180.0 / M_PI;
     }
     for (double v : s.tau_Nm) out << "," << v;
     for (double v : s.dq_rad_s) out << "," << v;

@@ -30,12 +30,11 @@ leg:
     bearing_limit_deg: 90         # (P) rotation bearing
     centring_stiffness_Nm_per_rad: 0.5  # (A) springs re-centre the foot in swing
     # (A) In swing the springs hold the foot along the tibia, so a foot lands on its pad's edge,
-    # tilted by the ankle tilt of the landing posture; the planner and the checker keep every
-    # landing within this. Under a press along the surface normal a pad flattens only below its
-    # flip angle atan(pad_radius_m / foot_length_m) = 26.6 deg (beyond it the press rolls it
-    # further, docs/LOCOMOTION.md), but no corner plan exists below about 35 deg (measured on the
-    # four stored corners, seeds 1-3: 12/12 plans at 40, 5/12 at 35, 2/12 at 30), so corner
-    # landings between 27 and 40 deg must be landed by the controller.
+    # tilted by the ankle tilt of its touchdown posture, and the controller rolls the pad flat
+    # about that edge (core/pad_landing.h); the planner and the checker keep every touchdown
+    # within this. A press along the normal alone flattens a pad only below its flip angle
+    # atan(pad_radius_m / foot_length_m) = 26.6 deg, and no corner plan exists below about
+    # 35 deg (the four stored corners, seeds 1-3: 12/12 plans at 40, 5/12 at 35, 2/12 at 30).
     landing_tilt_limit_deg: 40
   # (A) Joints are planned this far inside their limits, where the MPC's joint barrier starts.
   joint_limit_margin_deg: 3

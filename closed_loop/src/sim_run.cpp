@@ -182,6 +182,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
       fs.normal_N = f.in_contact ? f.f_world_contact.dot(nf) : 0.0;
       fs.tangential_N = f.tangential_N;
       fs.capacity_N = f.adhesion_capacity_N;
+      fs.pad_tilt_rad = f.pad_tilt_rad;
       fs.friction_coefficient = robot.magnet().friction_coefficient();
     }
     result.samples.push_back(s);

@@ -5,4 +5,4 @@
 format: 1
 plans:
   - {goal: before_first_rib, status: found, steps: [1, 6], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
-  - {goal: across_ribs, status: found, steps: [24, 38], min_stability_margin: 0.2, min_adhesion_margin: 0.2}
+  - {goal: across_ribs, status: found, steps: [24, 38], min_stability_margin: 0.2, min_adhesion_margin: 0.15}  # was 0.2; touchdown short of the foothold reachable and within the landing tilt (2026-12-21, evening)

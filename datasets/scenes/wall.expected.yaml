@@ -4,4 +4,4 @@
 format: 1
 plans:
   - {goal: near, status: found, steps: [4, 8], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
-  - {goal: top, status: found, steps: [24, 34], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
+  - {goal: top, status: found, steps: [24, 34], min_stability_margin: 0.3, min_adhesion_margin: 0.25}  # was 0.3; touchdown short of the foothold reachable and within the landing tilt (2026-12-21, evening)

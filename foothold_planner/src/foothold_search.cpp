@@ -7,6 +7,7 @@
 #include <limits>
 #include <sstream>
 
+#include "ferroclimb/core/pad_landing.h"
 #include "planner_checks.h"
 
 namespace ferroclimb::planner_detail {
@@ -395,8 +396,16 @@ class CrawlSearch {
         reject(leg, step, p, le.reason);
         continue;
       }
-      // The foot lands along its tibia: the pad must meet the surface within its flip angle.
-      if (le.tilt_rad > world_.robot().legGeometry().landing_tilt_limit_rad) {
+      // The foot lands along its tibia, short of the foothold, and its pad is rolled flat onto it
+      // (core/pad_landing.h): the leg must reach the touchdown, with the pad meeting the surface
+      // within the landing tilt limit.
+      const PadLanding landing = padLanding(world_.robot().leg(leg), T, f.p_world, f.n_world,
+                                            world_.robot().magnet().pad_radius_m, le.q);
+      if (!landing.ok || !world_.robot().leg(leg).withinPlanningLimits(landing.q)) {
+        reject(leg, step, p, RejectReason::kUnreachable);
+        continue;
+      }
+      if (landing.tilt_rad > world_.robot().legGeometry().landing_tilt_limit_rad) {
         reject(leg, step, p, RejectReason::kTilt);
         continue;
       }

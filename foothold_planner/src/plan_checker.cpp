@@ -1,5 +1,6 @@
 #include "ferroclimb/foothold_planner/plan_checker.h"
 
+#include "ferroclimb/core/pad_landing.h"
 #include "ferroclimb/core/swing_path.h"
 
 #include <algorithm>
@@ -224,9 +225,17 @@ class Checker {
   // structure.
   bool swing(int step, const PlanStep& s, double clearance) {
     const double L = robot_.legGeometry().foot_length_m;
-    const SwingPath path(s.from.p_world + L * s.from.n_world.normalized(), s.from.n_world,
-                         s.to.p_world + L * s.to.n_world.normalized(), s.to.n_world, clearance);
     const LegKinematics& kin = robot_.leg(s.leg);
+    // It ends where the tilted pad touches down, short of the foothold (core/pad_landing.h).
+    const PadLanding touchdown =
+        padLanding(kin, s.T_world_base, s.to.p_world, s.to.n_world, robot_.magnet().pad_radius_m);
+    if (!touchdown.ok) {
+      issue(step, "swing of " + toString(s.leg) + ": the leg does not reach the touchdown of " +
+                      fmt(s.to.p_world));
+      return false;
+    }
+    const SwingPath path(s.from.p_world + L * s.from.n_world.normalized(), s.from.n_world,
+                         touchdown.ankle_world, s.to.n_world, clearance);
     const Eigen::Isometry3d Tinv = s.T_world_base.inverse();
     const int n = path.samplesFor(0.01);
     Eigen::Vector3d prev = path.point(0.0);
@@ -261,15 +270,23 @@ class Checker {
     return true;
   }
 
-  // The foot lands along its tibia (the ankle's springs): the pad must meet the surface within
-  // its flip angle, LegGeometry::landing_tilt_limit_rad, at the step's body pose.
+  // The foot lands along its tibia (the ankle's springs), short of the foothold, and its pad is
+  // rolled flat onto it (core/pad_landing.h): at the step's body pose the leg must reach the
+  // touchdown within the planning limits, the pad meeting the surface within
+  // LegGeometry::landing_tilt_limit_rad.
   bool landing(int step, const PlanStep& s) {
     const LegKinematics& kin = robot_.leg(s.leg);
     std::string why;
     const auto q = legJoints(s.T_world_base, s.leg, s.to, std::nullopt, why);
     if (!q) return true;  // the stance check after the step reports it
-    const Eigen::Vector3d n_base = s.T_world_base.linear().transpose() * s.to.n_world.normalized();
-    const double tilt = kin.ankleTilt_rad(*q, n_base);
+    const PadLanding touchdown = padLanding(kin, s.T_world_base, s.to.p_world, s.to.n_world,
+                                            robot_.magnet().pad_radius_m, *q);
+    if (!touchdown.ok || !kin.withinPlanningLimits(touchdown.q)) {
+      issue(step, "foot " + toString(s.leg) + ": the leg does not reach the touchdown of " +
+                      fmt(s.to.p_world) + " within the joint limits' planning margin");
+      return false;
+    }
+    const double tilt = touchdown.tilt_rad;
     if (tilt <= kin.geometry().landing_tilt_limit_rad + 1e-9) return true;
     issue(step, "foot " + toString(s.leg) + " lands tilted by " +
                     std::to_string(tilt * 180.0 / kPi) + " deg (limit " +

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/pad_landing.h"
 #include "ferroclimb/locomotion/support_check.h"
 #include "mpc_tracker.h"
 
@@ -104,6 +105,8 @@ struct CrawlController::Impl {
   int on_sent_step = -1;
   double liftoff_wait_since_s = -1.0;
   double push_baseline_N = 0.0;
+  /// The force the swinging foot seemed to exert early in its swing (its own weight and motion).
+  Eigen::Vector3d force_baseline_world = Eigen::Vector3d::Zero();
   double contact_signal_s = 0.0;
   double unreachable_s = 0.0;
   int push_samples = 0;
@@ -113,6 +116,10 @@ struct CrawlController::Impl {
   std::array<Eigen::Vector3d, kNumLegs> q_hold{};
   /// Where each stance ankle is held (the planned ankle, or where a late foot touched).
   std::array<Eigen::Vector3d, kNumLegs> stance_ankle{};
+  /// Where each stance foot's pad stands (its face centre when it landed): the support check's
+  /// contact point (stance_ankle is pressed into the surface).
+  std::array<Eigen::Vector3d, kNumLegs> stance_face{};
+
   std::array<double, kNumLegs> touchdown_time{};
   /// Legs the estimator takes as fixed points: in stance and settled since touchdown.
   std::array<bool, kNumLegs> anchored{};
@@ -162,7 +169,9 @@ struct CrawlController::Impl {
     // needs the pad's orientation, which the robot does not measure.
     for (Leg leg : kAllLegs) {
       const int i = index(leg);
-      if (!stance[i] || !anchored[i]) continue;
+      // A foot whose magnet was released is no longer part of the support (the release was
+      // checked without it): it may tip or slide as it waits for its lift-off.
+      if (!stance[i] || !anchored[i] || !magnets[i].on) continue;
       const Eigen::Vector3d d = estimator.ankle_world(leg) - anchor_ankle_world[i];
       const Eigen::Vector3d& n = anchor_normal_world[i];
       worst = std::max(worst, (d - n.dot(d) * n).norm());
@@ -180,6 +189,102 @@ struct CrawlController::Impl {
 
   std::unique_ptr<MpcTracker> mpc;
   bool have_solution = false;
+
+  /// A foot that touched down tilted, rolling its pad flat about the edge it touched with; its
+  /// swing phase stays open until the roll is done.
+  struct PadRoll {
+    bool active = false;
+    Leg leg = Leg::kLF;
+    double start_s = 0.0, duration_s = 0.0, angle_rad = 0.0, touched_at_s = 0.0;
+    double drag_N = 0.0;  ///< the foot's push along the roll's motion, low-passed
+    Eigen::Vector3d last_ankle = Eigen::Vector3d::Zero();  ///< the ankle a tick ago
+    bool stopped = false;    ///< the roll's motion is over (done, or stopped by the drag) ...
+    double stopped_s = 0.0;  ///< ... since then: the pad settles
+    Eigen::Vector3d pivot = Eigen::Vector3d::Zero();   ///< on the pad's lowest edge
+    Eigen::Vector3d axis = Eigen::Vector3d::Unit(0);   ///< turns the pad's face normal onto n
+    Eigen::Vector3d ankle0 = Eigen::Vector3d::Zero();  ///< where the ankle touched
+    Eigen::Vector3d n = Eigen::Vector3d::Unit(2);      ///< the planned surface normal
+  } roll;
+
+  /// Starts a roll if the pad touched tilted: the springs held it along the tibia in the air, so
+  /// its face normal is the tibia's axis reversed, and it touched with the edge lowest along n.
+  bool startRoll(Leg leg, const Eigen::Vector3d& n, double touched_at_s, double t) {
+    const Eigen::Matrix3d R = telemetry.estimate.T_world_base.linear();
+    const Eigen::Vector3d axis =
+        -(R * robot.leg(leg).tibiaDirection_base(telemetry.estimate.q_legs[index(leg)]));
+    const Eigen::Vector3d ankle = estimator.ankle_world(leg);
+    const PadLanding r = padRoll(ankle, axis, n, robot.magnet().pad_radius_m, footLength());
+    if (!(r.tilt_rad >= config.pad_roll_min_tilt_rad) || r.axis_world.isZero()) return false;
+    roll.active = true;
+    roll.leg = leg;
+    roll.start_s = t;
+    roll.angle_rad = r.tilt_rad;
+    // At the roll rate, and slower where the leg would need more than the motors' speed: the
+    // minimum-jerk angle peaks at 1.875 × its mean rate, the ankle moving at rate × |ankle − pivot|
+    // (the body stands still in a swing).
+    const Eigen::Vector3d& q = telemetry.estimate.q_legs[index(leg)];
+    const Eigen::FullPivLU<Eigen::Matrix3d> lu(robot.leg(leg).jacobian(q));
+    const Eigen::Vector3d v_per_rate = R.transpose() * r.axis_world.cross(ankle - r.pivot_world);
+    const double dq_per_rate =
+        lu.isInvertible() ? Eigen::Vector3d(lu.solve(v_per_rate)).cwiseAbs().maxCoeff() : 0.0;
+    const double max_rate = config.gait.swing_max_joint_speed_fraction *
+                            robot.actuator().max_speed_rad_s / std::max(dq_per_rate, 1e-9);
+    const double rate = std::min(config.gait.pad_roll_rate_rad_s, max_rate / 1.875);
+    roll.duration_s = std::max(2.0 * config.tick_period_s, r.tilt_rad / rate);
+    roll.touched_at_s = touched_at_s;
+    roll.drag_N = 0.0;
+    roll.stopped = false;
+    roll.pivot = r.pivot_world;
+    roll.axis = r.axis_world;
+    roll.ankle0 = ankle;
+    roll.last_ankle = ankle;
+    roll.n = n;
+    return true;
+  }
+
+  /// Where the swinging foot of the current phase is sent: along its curve, and from the curve's
+  /// end (where it should touch) straight down the normal until it touches (the schedule's roll
+  /// after the curve is for a pad that touched: the controller rolls it from where it did).
+  bool searching(double t) const {
+    const GaitPhase& p = schedule.phases()[phase];
+    return p.type == PhaseType::kSwing && !roll.active && t >= curveEnd_s() &&
+           !stance[index(schedule.plan().steps[p.step].leg)];
+  }
+  /// When the current swing's curve ends (its start does not move while it runs).
+  double curveEnd_s() const {
+    const GaitPhase& p = schedule.phases()[phase];
+    return p.start_s + schedule.swing(p.step).touchdown_s();
+  }
+  void searchReference(double t, Eigen::Vector3d* p_ref, Eigen::Vector3d* v_ref) const {
+    const GaitPhase& p = schedule.phases()[phase];
+    const SwingTrajectory& swing = schedule.swing(p.step);
+    const GaitConfig& g = schedule.config();
+    const double since = t - curveEnd_s();
+    const double depth =
+        std::clamp(since * g.touchdown_search_speed_m_s, 0.0, g.touchdown_search_depth_m);
+    *p_ref = swing.target() - depth * swing.targetNormal();
+    *v_ref = depth < g.touchdown_search_depth_m
+                 ? Eigen::Vector3d(-g.touchdown_search_speed_m_s * swing.targetNormal())
+                 : Eigen::Vector3d::Zero();
+  }
+
+  /// The rolling ankle's reference at t: on the circle about the pivot (minimum-jerk in angle).
+  void rollReference(double t, Eigen::Vector3d* p, Eigen::Vector3d* v) const {
+    if (roll.stopped) {
+      // Settling: the ankle goes where the press and the magnet take it (a pad within its flip
+      // angle of flat flattens under a press, if its ankle may move with it).
+      *p = estimator.ankle_world(roll.leg);
+      v->setZero();
+      return;
+    }
+    const double s = std::clamp((t - roll.start_s) / roll.duration_s, 0.0, 1.0);
+    const double b = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+    const double db = 30.0 * s * s * (1.0 - s) * (1.0 - s) / roll.duration_s;
+    const Eigen::Vector3d r =
+        Eigen::AngleAxisd(b * roll.angle_rad, roll.axis) * (roll.ankle0 - roll.pivot);
+    *p = roll.pivot + r;
+    *v = db * roll.angle_rad * roll.axis.cross(r);
+  }
 
   double footLength() const { return robot.legGeometry().foot_length_m; }
 
@@ -234,7 +339,7 @@ struct CrawlController::Impl {
       SupportContact& c = contacts[i];
       c.active = true;
       c.n_world = ps.feet[i].n_world.normalized();
-      c.p_world = stance_ankle[i] - footLength() * c.n_world;
+      c.p_world = stance_face[i];
       c.friction_coefficient = robot.magnet().friction_coefficient();
       // The cone takes what the magnet holds; the pull limit keeps the safety factor.
       const double allowed = leg == without ? 0.0 : allowedAdhesion(leg, t, ps.feet[i].quality);
@@ -264,6 +369,17 @@ struct CrawlController::Impl {
     }
   }
 
+  /// The force the foot of `leg` exerts on what it touches, world frame, from the measured joint
+  /// torques (τ = Jᵀ f); zero where the leg is singular.
+  Eigen::Vector3d exertedForce_world(Leg leg, const RobotMeasurement& m) const {
+    const Eigen::Vector3d& q = telemetry.estimate.q_legs[index(leg)];
+    Eigen::Vector3d tau;
+    for (int j = 0; j < kJointsPerLeg; ++j) tau[j] = m.joints[jointIndex(leg, j)].torque_Nm;
+    const Eigen::FullPivLU<Eigen::Matrix3d> lu(robot.leg(leg).jacobian(q).transpose());
+    if (!lu.isInvertible()) return Eigen::Vector3d::Zero();
+    return telemetry.estimate.T_world_base.linear() * Eigen::Vector3d(lu.solve(tau));
+  }
+
   /// Ankle of `leg` against its swing target: signed distance along the target normal and the
   /// force the foot pushes onto the surface (from the measured torques).
   void touchdownSignals(Leg leg, const PlanStep& step, const RobotMeasurement& m, double* distance,
@@ -271,17 +387,40 @@ struct CrawlController::Impl {
     const Eigen::Vector3d n = step.to.n_world.normalized();
     const Eigen::Vector3d target = step.to.p_world + footLength() * n;
     *distance = n.dot(estimator.ankle_world(leg) - target);
-    const Eigen::Vector3d& q = telemetry.estimate.q_legs[index(leg)];
-    Eigen::Vector3d tau;
-    for (int j = 0; j < kJointsPerLeg; ++j) tau[j] = m.joints[jointIndex(leg, j)].torque_Nm;
-    const Eigen::Matrix3d J = robot.leg(leg).jacobian(q);
-    const Eigen::FullPivLU<Eigen::Matrix3d> lu(J.transpose());
-    *push_N = 0.0;
-    if (lu.isInvertible()) {
-      const Eigen::Vector3d f_exerted_base = lu.solve(tau);
-      const Eigen::Vector3d n_base = telemetry.estimate.T_world_base.linear().transpose() * n;
-      *push_N = -n_base.dot(f_exerted_base);
+    *push_N = -n.dot(exertedForce_world(leg, m));
+  }
+
+  /// The swinging foot of the current phase stands: held where it is now, pressed a little
+  /// further along the normal, but never beyond the planned ankle position when it touched short
+  /// of it (the surface may be higher than planned: an early touchdown). `tilted`: it has not
+  /// rolled flat, so it touched with its lowest corner, tilted by the ankle's tilt θ (the springs
+  /// hold the foot along the tibia in the air), and flat its ankle is r sin θ − l (1 − cos θ)
+  /// closer to the surface (r: the pad's corner radius, l: the foot length).
+  void land(Leg leg, const PlanStep& step, double touched_at_s, double t, bool tilted) {
+    const Eigen::Vector3d n_to = step.to.n_world.normalized();
+    const Eigen::Vector3d target = step.to.p_world + footLength() * n_to;
+    const Eigen::Vector3d touched = estimator.ankle_world(leg);
+    const double short_by = n_to.dot(touched - target);
+    double flatten = 0.0;
+    if (tilted) {
+      const Eigen::Vector3d n_base = telemetry.estimate.T_world_base.linear().transpose() * n_to;
+      const double tilt =
+          robot.leg(leg).ankleTilt_rad(telemetry.estimate.q_legs[index(leg)], n_base);
+      flatten = std::max(0.0, config.foot_pad_corner_radius_m * std::sin(tilt) -
+                                  footLength() * (1.0 - std::cos(tilt)));
     }
+    const double wanted = flatten + config.touchdown_press_m;
+    const double press = short_by > 0.0 ? std::min(short_by, wanted) : wanted;
+    stance[index(leg)] = true;
+    stance_ankle[index(leg)] = touched - press * n_to;
+    stance_face[index(leg)] = touched - footLength() * n_to;
+    touchdown_time[index(leg)] = t;
+    // On the ground (fast steps) the swing ends when the foot touched, so that the signal's
+    // persistence is not added to every step; a foot that rolled flat ends it now (the body's
+    // shift that follows must not start in the past).
+    const int step_index = schedule.phases()[phase].step;
+    schedule.retimePhaseEnd(phase, schedule.groundStep(step_index) && tilted ? touched_at_s : t);
+    ++telemetry.steps_completed;
   }
 
   void advance(double t, const RobotMeasurement& m) {
@@ -295,6 +434,42 @@ struct CrawlController::Impl {
       }
       const PlanStep& step = plan.steps[p.step];
       const Leg leg = step.leg;
+      if (p.type == PhaseType::kSwing && roll.active) {
+        // A pad that is flat already (or was tilted otherwise than its tibia says: it swings on
+        // its springs) is not rolled but dragged: the foot then pushes along the roll's motion
+        // with more than a rolling pad's springs resist, and the roll stops there. Then the
+        // pressing, compliant leg lets the pad settle flat under the magnet for a moment.
+        if (!roll.stopped) {
+          Eigen::Vector3d p_ref, v_ref;
+          rollReference(t, &p_ref, &v_ref);
+          const Eigen::Vector3d along = roll.axis.cross(p_ref - roll.pivot).normalized();
+          // (Low-passed over about 10 ticks; not in the touchdown's own impact.)
+          const double drag_N = along.dot(exertedForce_world(leg, m) - force_baseline_world);
+          roll.drag_N += 0.1 * (drag_N - roll.drag_N);
+          const bool dragged = t - roll.start_s >= config.pad_roll_blank_s &&
+                               roll.drag_N > config.pad_roll_max_drag_N;
+          if (dragged || t - roll.start_s >= roll.duration_s) {
+            roll.stopped = true;
+            roll.stopped_s = t;
+          }
+        }
+        // Settled once the ankle has (nearly) stopped following the pad, at the latest after
+        // pad_roll_settle_s.
+        const Eigen::Vector3d ankle = estimator.ankle_world(leg);
+        const double ankle_speed = (ankle - roll.last_ankle).norm() / tick;
+        roll.last_ankle = ankle;
+        const bool settled = roll.stopped && ((t - roll.stopped_s >= config.pad_roll_min_settle_s &&
+                                               ankle_speed < config.pad_roll_settled_speed_m_s) ||
+                                              t - roll.stopped_s >= config.pad_roll_settle_s);
+        if (!settled) {
+          schedule.retimePhaseEnd(phase, t + tick);
+          return;
+        }
+        roll.active = false;
+        land(leg, step, roll.touched_at_s, t, false);
+        ++phase;
+        continue;
+      }
       if (p.type == PhaseType::kShift) {
         if (t < p.start_s) return;
         // Release the magnet of the foot that lifts next, ahead of lift-off, only when the other
@@ -346,11 +521,15 @@ struct CrawlController::Impl {
         commandMagnet(leg, true, t);
         on_sent_step = p.step;
       }
-      const double progress = (t - p.start_s) / p.motion_s;
+      // Progress along the swing's curve (the planned roll after it is the controller's own).
+      const double progress = (t - p.start_s) / std::max(p.motion_s - p.roll_s, 1e-6);
       // The swing leg's own weight and motion show up in the torque-estimated push: compare with
       // its level early in the swing, when the foot is surely in the air.
       if (progress < 0.5) {
         push_baseline_N = push_samples == 0 ? push : 0.9 * push_baseline_N + 0.1 * push;
+        const Eigen::Vector3d f = exertedForce_world(leg, m);
+        force_baseline_world =
+            push_samples == 0 ? f : Eigen::Vector3d(0.9 * force_baseline_world + 0.1 * f);
         ++push_samples;
       }
       // Blocked by the surface: the ankle stays behind its reference, which keeps descending
@@ -359,8 +538,12 @@ struct CrawlController::Impl {
       // The swing's reference at t: during the search the phase's end is retimed to t + tick each
       // tick, so t itself may already sit on the boundary of the next phase.
       const double t_in_swing = std::min(t, p.end_s - 1e-6);
-      const double gap =
-          n_to.dot(estimator.ankle_world(leg) - schedule.foot(leg, t_in_swing).ankle_world.p);
+      Eigen::Vector3d reference = schedule.foot(leg, t_in_swing).ankle_world.p;
+      if (searching(t)) {
+        Eigen::Vector3d v_unused;
+        searchReference(t, &reference, &v_unused);
+      }
+      const double gap = n_to.dot(estimator.ankle_world(leg) - reference);
       const bool contact_signal = (progress >= config.touchdown_min_progress &&
                                    push - push_baseline_N >= config.touchdown_force_N) ||
                                   (progress >= 1.0 && gap >= config.touchdown_gap_m);
@@ -372,43 +555,26 @@ struct CrawlController::Impl {
         // that the persistence is not added to every step.
         const double touched_at_s = t - contact_signal_s + config.tick_period_s;
         contact_signal_s = 0.0;
-        stance[index(leg)] = true;
-        // Pulses that completed before the touchdown may have fired in the air.
-        magnets[index(leg)].contact_since_s = touched_at_s;
         push_samples = 0;
-        // The stance holds the ankle where it touched, pressed a little further along the normal
-        // (the passive ankle may have touched with an edge of its pad and must flatten), but never
-        // beyond the planned ankle position when it touched short of it: the surface may be
-        // higher than planned (an early touchdown), or the pad may land on an edge (it flattens as
-        // the magnet pulls).
-        const Eigen::Vector3d target = step.to.p_world + footLength() * n_to;
-        const Eigen::Vector3d touched = estimator.ankle_world(leg);
-        const double short_by = n_to.dot(touched - target);
-        // The springs hold the foot along the tibia in the air, so the pad meets the surface tilted
-        // by the ankle's tilt θ on its lowest corner; flat, the ankle is r sin θ − l (1 − cos θ)
-        // closer to the surface (r: the pad's corner radius, l: the foot length).
-        const Eigen::Vector3d n_base = telemetry.estimate.T_world_base.linear().transpose() * n_to;
-        const double tilt =
-            robot.leg(leg).ankleTilt_rad(telemetry.estimate.q_legs[index(leg)], n_base);
-        const double flatten = config.foot_pad_corner_radius_m * std::sin(tilt) -
-                               footLength() * (1.0 - std::cos(tilt));
-        const double wanted = std::max(0.0, flatten) + config.touchdown_press_m;
-        const double press = short_by > 0.0 ? std::min(short_by, wanted) : wanted;
-        stance_ankle[index(leg)] = touched - press * n_to;
-        touchdown_time[index(leg)] = t;
         if (on_sent_step < p.step) {
           commandMagnet(leg, true, t);
           on_sent_step = p.step;
         }
-        schedule.retimePhaseEnd(phase, schedule.groundStep(p.step) ? touched_at_s : t);
-        ++telemetry.steps_completed;
+        // Pulses that completed before the touchdown may have fired in the air.
+        magnets[index(leg)].contact_since_s = touched_at_s;
+        if (startRoll(leg, n_to, touched_at_s, t)) {
+          schedule.retimePhaseEnd(phase, t + tick);
+          return;
+        }
+        land(leg, step, touched_at_s, t, true);
         ++phase;
         continue;
       }
+
       if (t + tick >= p.end_s) {
         const GaitConfig& g = schedule.config();
         const double search_s = g.touchdown_search_depth_m / g.touchdown_search_speed_m_s;
-        if (t - (p.start_s + p.motion_s) > search_s + 0.1) {
+        if (t - curveEnd_s() > search_s + 0.1) {
           enterHold(HoldReason::kMissedTouchdown, m);
           return;
         }
@@ -425,6 +591,10 @@ struct CrawlController::Impl {
     if (in_stance_now && ref.stance) {
       ref.ankle_world.p = stance_ankle[index(leg)];
       ref.ankle_world.v.setZero();
+    }
+    if (roll.active && roll.leg == leg) rollReference(t, &ref.ankle_world.p, &ref.ankle_world.v);
+    if (!in_stance_now && !ref.stance && searching(t)) {
+      searchReference(t, &ref.ankle_world.p, &ref.ankle_world.v);
     }
     return ref;
   }
@@ -516,6 +686,21 @@ struct CrawlController::Impl {
     in.allowed_adhesion_N = [this](Leg leg, double when, double quality) {
       return allowedAdhesion(leg, when, quality);
     };
+    if (roll.active) {
+      const int i = index(roll.leg);
+      in.ankle_override[i] = true;
+      // The MPC's horizon sees the foot without load until the roll and its settling are done.
+      in.unloaded_until_s[i] = (roll.stopped ? roll.stopped_s : roll.start_s + roll.duration_s) +
+                               config.pad_roll_settle_s;
+      rollReference(t + config.tick_period_s, &in.ankle_override_p_world[i],
+                    &in.ankle_override_v_world[i]);
+    } else if (searching(t + config.tick_period_s)) {
+      const GaitPhase& p = schedule.phases()[phase];
+      const int i = index(schedule.plan().steps[p.step].leg);
+      in.ankle_override[i] = true;
+      searchReference(t + config.tick_period_s, &in.ankle_override_p_world[i],
+                      &in.ankle_override_v_world[i]);
+    }
     const MpcTrackerOutput& out = mpc->update(in);
     telemetry.mpc_solved_this_tick = out.solved_this_tick;
     telemetry.mpc_solve_ms = out.solve_ms;
@@ -548,6 +733,10 @@ struct CrawlController::Impl {
         jc.torque_ff_Nm = tau_ff[i][j];
         jc.kp_Nm_per_rad = st ? config.kp_stance_Nm_per_rad : config.kp_swing_Nm_per_rad;
         jc.kd_Nm_s_per_rad = st ? config.kd_stance_Nm_s_per_rad : config.kd_swing_Nm_s_per_rad;
+        if (!holding && roll.active && roll.leg == leg) {
+          jc.kp_Nm_per_rad = config.kp_roll_Nm_per_rad;
+          jc.kd_Nm_s_per_rad = config.kd_roll_Nm_s_per_rad;
+        }
       }
       cmd->magnets[i] = pending_magnet[i];
       pending_magnet[i] = MagnetCommand::kKeep;
@@ -576,11 +765,13 @@ void CrawlController::start(const RobotMeasurement& m) {
   }
   d.estimator.reset(ankles);
   d.stance_ankle = ankles;
+  for (Leg leg : kAllLegs) d.stance_face[index(leg)] = s0.feet[index(leg)].p_world;
   d.anchored.fill(true);
   d.anchors_unset = true;
   d.touchdown_time.fill(-1e9);
   d.telemetry.estimate = d.estimator.update(m, d.anchored);
   d.phase = 0;
+  d.roll.active = false;
   d.holding = false;
   d.telemetry.mode = ControllerMode::kWalking;
   d.telemetry.hold_reason = HoldReason::kNone;
@@ -646,6 +837,14 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
         (d.stance[i] && d.config.source == JointTargetSource::kMpc ? d.tau_ff[i]
                                                                    : Eigen::Vector3d::Zero()) +
         g_tau;
+  }
+  // A rolling pad's leg is an impedance about the roll (softer than the swing, so that a pivot a
+  // little off the predicted one costs small forces) that presses the pad onto the surface.
+  if (!d.holding && d.roll.active) {
+    const int i = index(d.roll.leg);
+    const Eigen::Vector3d f_base =
+        tel.estimate.T_world_base.linear().transpose() * (-d.config.pad_roll_press_N * d.roll.n);
+    d.tau_ff[i] += d.robot.leg(d.roll.leg).jacobian(tel.estimate.q_legs[i]).transpose() * f_base;
   }
   d.writeCommand(command);
   return tel;

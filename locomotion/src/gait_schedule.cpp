@@ -3,9 +3,11 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 #include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/pad_landing.h"
 
 namespace ferroclimb {
 namespace {
@@ -20,20 +22,26 @@ double rotationAngle(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
       .angle();
 }
 
-// The highest joint speed of `leg` following `swing` with the body at `T_world_base` (sampled; the
-// joint speeds scale with 1 / duration, the path's timing keeping its shape).
+// The highest joint speed of `leg` following `swing` (sampled) while the body moves as `body`
+// gives it for the time since lift-off (static under the step's pose on walls and ceilings; on
+// the ground it finishes its shift during the swing's first part). The joint speeds scale with
+// 1 / duration, the path's timing keeping its shape.
 double peakSwingJointSpeed(const SwingTrajectory& swing, const LegKinematics& leg,
-                           const Eigen::Isometry3d& T_world_base) {
+                           const std::function<BodyReference(double)>& body) {
   constexpr int kSamples = 40;
-  const Eigen::Isometry3d T_base_world = T_world_base.inverse();
   double peak = 0.0;
   for (int i = 1; i < kSamples; ++i) {
-    const PointReference ref = swing.at(swing.duration_s() * i / kSamples);
+    const double t = swing.duration_s() * i / kSamples;
+    const PointReference ref = swing.at(t);
+    const BodyReference b = body(t);
+    const Eigen::Isometry3d T_base_world = b.T_world_base.inverse();
     const IkResult ik = leg.inverse(T_base_world * ref.p);
     if (ik.status != IkStatus::kOk) continue;
     const Eigen::FullPivLU<Eigen::Matrix3d> lu(leg.jacobian(ik.q));
     if (!lu.isInvertible()) continue;
-    const Eigen::Vector3d dq = lu.solve(T_base_world.linear() * ref.v);
+    const Eigen::Vector3d r = ref.p - b.T_world_base.translation();
+    const Eigen::Vector3d v_rel = ref.v - b.v_world_base - b.w_world_base.cross(r);
+    const Eigen::Vector3d dq = lu.solve(T_base_world.linear() * v_rel);
     peak = std::max(peak, dq.cwiseAbs().maxCoeff());
   }
   return peak;
@@ -65,6 +73,9 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
   if (!(config_.ground_shift_into_swing >= 0.0 && config_.ground_shift_into_swing < 1.0)) {
     throw InputError("gait: ground_shift_into_swing must be in [0, 1)");
   }
+  if (!(config_.pad_roll_rate_rad_s > 0.0)) {
+    throw InputError("gait: pad_roll_rate_rad_s must be > 0");
+  }
   if (!(config_.swing_max_joint_speed_fraction > 0.0)) {
     throw InputError("gait: swing_max_joint_speed_fraction must be > 0");
   }
@@ -84,27 +95,53 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
     const SwingTiming timing =
         ground ? SwingTiming::kTrapezoidArcLength : SwingTiming::kMinJerkParameter;
     const Eigen::Vector3d p_from = ankleOf(step.from, foot_length_m_);
-    const Eigen::Vector3d p_to = ankleOf(step.to, foot_length_m_);
+    // The pad lands tilted on an edge and is rolled flat onto the foothold (pad_landing.h): the
+    // swing's curve ends where that roll starts, and the roll ends the swing.
+    const PadLanding landing =
+        padLanding(robot.leg(step.leg), step.T_world_base, step.to.p_world, step.to.n_world,
+                   robot.magnet().pad_radius_m, plan_.stances[k + 1].q[index(step.leg)]);
+    const Eigen::Vector3d p_to =
+        landing.ok ? landing.ankle_world : ankleOf(step.to, foot_length_m_);
     const double clearance = plan_.swingClearance_m(step);
-    double swing_s = config_.swingDuration(ground);
-    // Stretched when the nominal duration asks the joints for more than the motors give.
-    const double peak_rad_s =
-        peakSwingJointSpeed(SwingTrajectory(p_from, step.from.n_world, p_to, step.to.n_world,
-                                            clearance, swing_s, timing),
-                            robot.leg(step.leg), step.T_world_base);
-    swing_s = std::max(swing_s, swing_s * peak_rad_s / max_joint_speed_rad_s);
     // The part of the swing the body motion may use (ground only), and the phase with four feet
     // down: at least the four-feet time, longer when the motion needs more than both together.
-    const double into_swing = ground ? config_.ground_shift_into_swing * swing_s : 0.0;
-    const double motion =
-        shiftDuration(plan_.stances[k].T_world_base, step.T_world_base, four_feet + into_swing);
-    const double shift = motion - into_swing;
+    const Eigen::Isometry3d& body_from = plan_.stances[k].T_world_base;
+    const Eigen::Isometry3d& body_to = step.T_world_base;
+    auto shiftOf = [&](double swing_s, double* shift_s, double* motion_s) {
+      const double into_swing = ground ? config_.ground_shift_into_swing * swing_s : 0.0;
+      *motion_s = shiftDuration(body_from, body_to, four_feet + into_swing);
+      *shift_s = *motion_s - into_swing;
+    };
+    // The swing is stretched when the nominal duration asks the joints for more than the motors
+    // give, following its path relative to the body as it moves (which, on the ground, changes
+    // with the stretch: a few passes settle it).
+    const double nominal_s = config_.swingDuration(ground);
+    double swing_s = nominal_s, shift = 0.0, motion = 0.0;
+    for (int pass = 0; pass < 6; ++pass) {
+      shiftOf(swing_s, &shift, &motion);
+      const double peak_rad_s = peakSwingJointSpeed(
+          SwingTrajectory(p_from, step.from.n_world, p_to, step.to.n_world, clearance, swing_s,
+                          timing),
+          robot.leg(step.leg),
+          [&](double t) { return bodyShift(body_from, body_to, motion, shift + t); });
+      if (peak_rad_s <= max_joint_speed_rad_s * (1.0 + 1e-3)) break;
+      swing_s *= peak_rad_s / max_joint_speed_rad_s;
+    }
+    shiftOf(swing_s, &shift, &motion);
     phases_.push_back({PhaseType::kShift, static_cast<int>(k), t, t + shift, motion});
     t += shift;
-    phases_.push_back({PhaseType::kSwing, static_cast<int>(k), t, t + swing_s, swing_s});
-    t += swing_s;
-    swings_.emplace_back(p_from, step.from.n_world, p_to, step.to.n_world, clearance, swing_s,
-                         timing);
+    SwingTrajectory swing(p_from, step.from.n_world, p_to, step.to.n_world, clearance, swing_s,
+                          timing);
+    if (landing.ok && !landing.axis_world.isZero()) {
+      swing.setRoll(landing.pivot_world, landing.axis_world, landing.tilt_rad,
+                    landing.tilt_rad / config_.pad_roll_rate_rad_s);
+    }
+    GaitPhase phase{PhaseType::kSwing, static_cast<int>(k), t, t + swing.duration_s(),
+                    swing.duration_s()};
+    phase.roll_s = swing.roll_s();
+    phases_.push_back(phase);
+    t += swing.duration_s();
+    swings_.push_back(swing);
   }
   const Eigen::Isometry3d& last =
       plan_.steps.empty() ? plan_.stances.front().T_world_base : plan_.steps.back().T_world_base;
@@ -213,6 +250,9 @@ void GaitSchedule::retimePhaseEnd(int phase, double end_s) {
 }
 
 double GaitSchedule::liftOff_s(int step) const { return phases_[swingPhase(step)].start_s; }
-double GaitSchedule::touchdown_s(int step) const { return phases_[swingPhase(step)].end_s; }
+double GaitSchedule::touchdown_s(int step) const {
+  const GaitPhase& p = phases_[swingPhase(step)];
+  return p.end_s - p.roll_s;
+}
 
 }  // namespace ferroclimb

@@ -138,7 +138,8 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in, double t0_s) {
     for (Leg leg : kAllLegs) {
       const int i = index(leg);
       // Now: the controller's own contact state; later: the schedule's.
-      const bool stance_k = k == 0 ? in.stance[i] : schedule.inStance(leg, tk);
+      const bool stance_k =
+          k == 0 ? in.stance[i] : schedule.inStance(leg, tk) && tk >= in.unloaded_until_s[i];
       FootReference ref = schedule.foot(leg, tk);
       if (!stance_k && k > 0) {
         // A swing starts where its foot stands, not where the plan put it: the offset fades out
@@ -150,6 +151,13 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in, double t0_s) {
           offset = held_ankle[i] - swingStart(schedule, leg, tk);
         }
         ref.ankle_world.p += swingOffsetWeight(schedule, tk) * offset;
+        // A foot the controller places itself (a pad it rolls flat, a touchdown it searches for
+        // down the normal from the curve's end): its ankle stays about where the controller has
+        // it over the horizon (the schedule would roll it in the air, then search on).
+        if (in.ankle_override[i]) {
+          ref.ankle_world.p = in.ankle_override_p_world[i];
+          ref.ankle_world.v.setZero();
+        }
       }
       if (!stance_k) same_stance[i] = false;
       const bool held_now = stance_k && same_stance[i];
@@ -207,6 +215,7 @@ const MpcTrackerOutput& MpcTracker::update(const MpcTrackerInput& in) {
     const Eigen::Vector3d ankle =
         in.estimate->T_world_base * robot_.leg(leg).ankle_base(in.estimate->q_legs[i]);
     if (in.stance[i]) {
+      if (!was_stance_[i]) landed_ankle_[i] = ankle;
       last_stance_ankle_[i] = ankle;
     } else if (was_stance_[i]) {
       swing_offset_[i] = last_stance_ankle_[i] - swingStart(*in.schedule, leg, t);
@@ -346,6 +355,7 @@ void MpcTracker::startSolve(const MpcTrackerInput& in) {
     p.f_world[i] = sol.f_world_foot[i];
     const MpcLegReference& now = knots_[0].legs[i];
     p.held_at_solve[i] = now.p_world_foot + robot_.legGeometry().foot_length_m * now.n_world;
+    p.stance_at_solve[i] = in.stance[i];
   }
   std::copy(sol.predicted.begin(), sol.predicted.end(), p.predicted.begin());
   solving_ = true;
@@ -387,7 +397,11 @@ void MpcTracker::stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since
   const Eigen::Vector3d& w_base = body.w_base;
   const Eigen::Quaterniond& q_world_base = body.q_world_base;
   const Eigen::Matrix3d R = q_world_base.toRotationMatrix();
-  const Eigen::Vector3d r_world = active_.held_at_solve[i] - p;
+  // A foot that landed after the solve was posed (its swing reference then may lie centimetres
+  // off: the pad's roll is the controller's own) is held where it landed.
+  const Eigen::Vector3d& held =
+      active_.stance_at_solve[i] ? active_.held_at_solve[i] : landed_ankle_[i];
+  const Eigen::Vector3d r_world = held - p;
   const Eigen::Vector3d p_base_ankle = R.transpose() * r_world;
   const Eigen::Vector3d q_solution = active_.q_at_solve[i] + active_.dq[i] * since_solve_s;
   Eigen::Vector3d q = q_solution;
@@ -421,18 +435,31 @@ void MpcTracker::swingSetpoint(const MpcTrackerInput& in, Leg leg) {
   }
   FootReference ref = in.schedule->foot(leg, t_next);
   ref.ankle_world.p += swingOffsetWeight(*in.schedule, t_next) * swing_offset_[i];
+  if (in.ankle_override[i]) {
+    ref.ankle_world.p = in.ankle_override_p_world[i];
+    ref.ankle_world.v = in.ankle_override_v_world[i];
+  }
   const Eigen::Isometry3d& T_world_base = in.estimate->T_world_base;
   const Eigen::Matrix3d R_base_world = T_world_base.linear().transpose();
   Eigen::Vector3d q = in.estimate->q_legs[i];
   if (!ankleIkFrom(robot_.leg(leg), T_world_base.inverse() * ref.ankle_world.p, &q)) {
+    if (in.ankle_override[i]) {
+      // Beyond the leg's reach: the foot stays where its last set-point put it (the solution's
+      // joints would carry it back along the swing).
+      out_.dq[i].setZero();
+      return;
+    }
     out_.q[i] = active_.q_at_solve[i] + active_.dq[i] * (in.t_s - active_.start_s + tick_period_s_);
     out_.dq[i] = active_.dq[i];
     return;
   }
+  // The velocity fed forward is the foot's planned motion relative to the body's planned motion:
+  // the body's measured rocking (a ground lift-off tilts it) is the PD's to follow, fed forward it
+  // asked a ground swing for more than the motors' 100 rpm.
+  const BodyReference body = in.schedule->body(t_next);
   const Eigen::Vector3d r_world = ref.ankle_world.p - T_world_base.translation();
-  const Eigen::Vector3d w_world = T_world_base.linear() * in.estimate->w_base;
   const Eigen::Vector3d v_base =
-      R_base_world * (ref.ankle_world.v - in.estimate->v_world_base - w_world.cross(r_world));
+      R_base_world * (ref.ankle_world.v - body.v_world_base - body.w_world_base.cross(r_world));
   const Eigen::PartialPivLU<Eigen::Matrix3d> lu(robot_.leg(leg).jacobian(q));
   out_.q[i] = q;
   out_.dq[i] = std::abs(lu.determinant()) > 1e-9 ? Eigen::Vector3d(lu.solve(v_base))

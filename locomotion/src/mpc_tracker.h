@@ -39,6 +39,14 @@ struct MpcTrackerInput {
   /// Allowed normal pull of a stance foot's magnet at a (future) time by the commands already sent:
   /// (leg, time, quality) → N, capacity × quality ÷ safety factor.
   std::function<double(Leg, double, double)> allowed_adhesion_N;
+  /// Swing legs whose ankle the controller places itself (a landed pad rolling flat, a touchdown
+  /// search): their set-points follow this world position and velocity instead of the swing
+  /// trajectory, and the horizon keeps them there.
+  std::array<bool, kNumLegs> ankle_override{};
+  std::array<Eigen::Vector3d, kNumLegs> ankle_override_p_world{}, ankle_override_v_world{};
+  /// Legs the controller keeps in the air or unloaded until then (a pad it rolls flat), whatever
+  /// the schedule says; -inf: none.
+  std::array<double, kNumLegs> unloaded_until_s{-1e300, -1e300, -1e300, -1e300};
 };
 
 struct MpcTrackerOutput {
@@ -85,6 +93,9 @@ class MpcTracker {
     std::array<Eigen::Vector3d, kNumLegs> q_at_solve{}, dq{}, tau_ff{}, f_world{};
     /// Each ankle where the solve's measured state put it (held there while in stance).
     std::array<Eigen::Vector3d, kNumLegs> held_at_solve{};
+    /// The contact state the solve was posed with (a foot that landed since is held where it
+    /// landed, not at its swing reference then).
+    std::array<bool, kNumLegs> stance_at_solve{};
     std::vector<MpcState> predicted;  ///< the state at every knot
   };
 
@@ -101,6 +112,8 @@ class MpcTracker {
 
   const RobotModel& robot_;
   Mpc mpc_;
+  /// Where each foot's ankle was when it last landed (the controller's contact state).
+  std::array<Eigen::Vector3d, kNumLegs> landed_ankle_{};
   double safety_factor_;
   double mpc_period_s_;
   double tick_period_s_;

@@ -75,6 +75,16 @@ SwingTrajectory::SwingTrajectory(const Eigen::Vector3d& p_from, const Eigen::Vec
         6.0 * (u1 - u0);
     arc_m_[i + 1] = arc_m_[i] + speed_integral;
   }
+  end_ = path_.controlPoints()[3];
+}
+
+void SwingTrajectory::setRoll(const Eigen::Vector3d& pivot, const Eigen::Vector3d& axis,
+                              double angle_rad, double duration_s) {
+  roll_pivot_ = pivot;
+  roll_axis_ = axis.normalized();
+  roll_angle_rad_ = angle_rad;
+  roll_s_ = std::max(duration_s, 0.0);
+  end_ = pivot + Eigen::AngleAxisd(angle_rad, roll_axis_) * (path_.controlPoints()[3] - pivot);
 }
 
 double SwingTrajectory::parameterAt(double l_m, double* du_dl) const {
@@ -93,9 +103,17 @@ double SwingTrajectory::parameterAt(double l_m, double* du_dl) const {
 PointReference SwingTrajectory::at(double t_s, double search_speed_m_s,
                                    double search_depth_m) const {
   PointReference ref;
-  if (t_s >= duration_s_) {
-    const double depth = std::min(search_depth_m, (t_s - duration_s_) * search_speed_m_s);
-    ref.p = path_.controlPoints()[3] - depth * n_to_;
+  if (t_s >= duration_s_ && t_s < duration_s_ + roll_s_) {
+    const MinJerk m = minJerk((t_s - duration_s_) / roll_s_);
+    const Eigen::Vector3d r = Eigen::AngleAxisd(m.s * roll_angle_rad_, roll_axis_) *
+                              (path_.controlPoints()[3] - roll_pivot_);
+    ref.p = roll_pivot_ + r;
+    ref.v = (m.ds_dtau / roll_s_ * roll_angle_rad_) * roll_axis_.cross(r);
+    return ref;
+  }
+  if (t_s >= duration_s_ + roll_s_) {
+    const double depth = std::min(search_depth_m, (t_s - duration_s_ - roll_s_) * search_speed_m_s);
+    ref.p = end_ - depth * n_to_;
     ref.v = depth < search_depth_m ? Eigen::Vector3d(-search_speed_m_s * n_to_)
                                    : Eigen::Vector3d::Zero();
     return ref;

@@ -701,6 +701,10 @@ struct SimWorld::Impl {
       const Eigen::Vector3d shear = f_contact[l] - f_contact[l].dot(foot.n_world) * foot.n_world;
       foot.tangential_N = contact.any ? shear.norm() : 0.0;
       foot.adhesion_capacity_N = contact.any ? contact.capacity_N : 0.0;
+      if (contact.any) {
+        const Eigen::Vector3d axis = (foot.p_world_ankle - foot.p_world_foot).normalized();
+        foot.pad_tilt_rad = std::acos(std::clamp(axis.dot(foot.n_world), -1.0, 1.0));
+      }
       foot.magnet_state = epms[l].state();
       foot.pulses = epms[l].pulsesFired();
       foot.pulses_on_steel = epms[l].pulsesOnSteel();

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/pad_landing.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
 
 namespace ferroclimb {
@@ -400,9 +401,10 @@ TEST(FootholdPlanner, SearchesAgainWithoutTheTransitionBoundWhenNoSequenceKeepsI
   ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
   EXPECT_TRUE(o.check.ok) << o.check.summary();
   EXPECT_GT(o.result.search.transition_cuts, 0);
-  EXPECT_EQ(o.result.search.unbounded_searches, 1);
-  // The plan over the bound is kept while two more body paths are searched with the bound.
-  EXPECT_EQ(o.result.body_paths, 3);
+  EXPECT_GE(o.result.search.unbounded_searches, 1);
+  // The plan over the bound (from the first body path whose unbounded search finds one) is kept
+  // while two more body paths are searched with the bound.
+  EXPECT_EQ(o.result.body_paths, o.result.search.unbounded_searches + 2);
   EXPECT_GE(transitionSteps(o.result.plan, {-1, 0, 0}), 4);
   // Without a bound nothing is cut.
   config.max_transition_steps = 0;
@@ -452,9 +454,10 @@ TEST(FootholdPlanner, NamesTheWallClockGuardWhenItStopsAPlan) {
 }
 
 TEST(FootholdPlanner, LandsEveryFootWithinTheLandingTiltAndKeepsJointsInsideTheirMargins) {
-  // The executable model (LegGeometry): a foot lands along its tibia, so the ankle tilt of its
-  // landing posture at the step's body pose is what the pad meets the surface with; every joint
-  // of every stance stays joint_limit_margin_rad inside its limits.
+  // The executable model (LegGeometry, core/pad_landing.h): a foot lands along its tibia, short
+  // of its foothold, so the ankle tilt of its touchdown posture at the step's body pose is what
+  // the pad meets the surface with; every joint of every stance and touchdown stays
+  // joint_limit_margin_rad inside its limits.
   const LegGeometry& g = robot().legGeometry();
   for (const char* scene : {"ground_to_wall", "wall_to_ceiling"}) {
     const Outcome o = planAndCheck(scene, "");
@@ -466,10 +469,12 @@ TEST(FootholdPlanner, LandsEveryFootWithinTheLandingTiltAndKeepsJointsInsideThei
       const PlanStep& s = p.steps[k];
       const LegKinematics& kin = robot().leg(s.leg);
       const Eigen::Vector3d& q = p.stances[k + 1].q[index(s.leg)];
-      const Eigen::Vector3d n_base = s.T_world_base.linear().transpose() * s.to.n_world;
-      worst = std::max(worst, kin.ankleTilt_rad(q, n_base));
-      EXPECT_LE(kin.ankleTilt_rad(q, n_base), g.landing_tilt_limit_rad + 1e-9)
-          << scene << " step " << k;
+      const PadLanding landing = padLanding(kin, s.T_world_base, s.to.p_world, s.to.n_world,
+                                            robot().magnet().pad_radius_m, q);
+      ASSERT_TRUE(landing.ok) << scene << " step " << k;
+      EXPECT_TRUE(kin.withinPlanningLimits(landing.q)) << scene << " step " << k;
+      worst = std::max(worst, landing.tilt_rad);
+      EXPECT_LE(landing.tilt_rad, g.landing_tilt_limit_rad + 1e-9) << scene << " step " << k;
       for (Leg leg : kAllLegs)
         EXPECT_TRUE(robot().leg(leg).withinPlanningLimits(p.stances[k + 1].q[index(leg)]))
             << scene << " stance " << k + 1 << " leg " << toString(leg);

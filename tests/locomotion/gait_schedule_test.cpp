@@ -29,7 +29,13 @@ TEST(GaitSchedule, FourFeetTimeFollowsTheOrientation) {
     for (const GaitPhase& p : schedule.phases()) {
       if (p.type == PhaseType::kShift) EXPECT_NEAR(p.end_s - p.start_s, expected, 1e-9) << name;
       if (p.type == PhaseType::kSwing) {
-        EXPECT_NEAR(p.end_s - p.start_s, config.swingDuration(expected == 0.2), 1e-9) << name;
+        // The curve; the pad's roll after it takes its tilt at the roll rate.
+        EXPECT_NEAR(p.end_s - p.start_s - p.roll_s, config.swingDuration(expected == 0.2), 1e-9)
+            << name;
+        EXPECT_LE(
+            p.roll_s,
+            referenceRobot().legGeometry().ankle_tilt_limit_rad / config.pad_roll_rate_rad_s + 1e-9)
+            << name;
       }
     }
   }
@@ -111,11 +117,15 @@ TEST(GaitSchedule, RetimingALateTouchdownDelaysEverythingAfterWithoutAJump) {
   const double end_before = schedule.endTime_s();
   const int swing = 1;  // the first swing
   ASSERT_EQ(schedule.phases()[swing].type, PhaseType::kSwing);
-  const double td = schedule.phases()[swing].end_s;
+  // The swing's end (after the pad's roll) and its touchdown (before it).
+  const double end = schedule.phases()[swing].end_s;
+  const double touchdown = schedule.touchdown_s(0);
+  EXPECT_NEAR(end - touchdown, schedule.phases()[swing].roll_s, 1e-12);
+  const double td = end;
   const Eigen::Vector3d body_before = schedule.body(td + 0.3).T_world_base.translation();
   schedule.retimePhaseEnd(swing, td + 0.25);
   EXPECT_NEAR(schedule.endTime_s(), end_before + 0.25, 1e-9);
-  EXPECT_NEAR(schedule.touchdown_s(0), td + 0.25, 1e-9);
+  EXPECT_NEAR(schedule.touchdown_s(0), touchdown + 0.25, 1e-9);
   // The next shift now starts 0.25 s later: at td + 0.3 the body is where it was at td + 0.05.
   EXPECT_TRUE(schedule.body(td + 0.3).T_world_base.translation().isApprox(
       scheduleFor("wall", GaitConfig()).body(td + 0.05).T_world_base.translation(), 1e-9));

@@ -61,6 +61,7 @@ struct FootSample {
   bool planned_stance = true;
   double normal_N = 0.0;      ///< contact force along the surface normal: > 0 pushes, < 0 pulls
   double tangential_N = 0.0;  ///< shear magnitude
+  double pad_tilt_rad = 0.0;  ///< pad face against the surface it touches (NaN: none in reach)
   double capacity_N = 0.0;    ///< what the magnet can hold there now (0 if off or not on steel)
   double friction_coefficient = 0.0;
 };

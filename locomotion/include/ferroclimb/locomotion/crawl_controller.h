@@ -87,6 +87,26 @@ struct CrawlControllerConfig {
   double foot_pad_corner_radius_m = 0.042;
   /// Either signal must hold this long.
   double touchdown_persistence_s = 0.02;
+  /// A foot that touches down tilted (its springs hold the pad along the tibia in the air) by at
+  /// least pad_roll_min_tilt_rad rolls its pad flat before it stands: the ankle is carried about
+  /// the pad's lowest edge at gait.pad_roll_rate_rad_s, pressed onto the surface.
+  /// A press along the normal alone rolls a pad tilted beyond atan(r / L) further over.
+  double pad_roll_min_tilt_rad = 0.05;
+  /// The roll stops where the foot pushes along its motion with more than this (from the joint
+  /// torques, against the swing's own level): the pad is flat, or was not tilted as predicted.
+  double pad_roll_max_drag_N = 15.0;
+  /// ... looked at only this long after the touchdown (its impact pushes too).
+  double pad_roll_blank_s = 0.05;
+  /// The rolling leg's gains (an impedance about the roll) and the force it presses with.
+  double kp_roll_Nm_per_rad = 50.0;
+  double kd_roll_Nm_s_per_rad = 1.5;
+  double pad_roll_press_N = 15.0;
+  /// After the roll the leg keeps pressing, compliant along the surface, until the pad has settled
+  /// flat under the press and the magnet (the ankle slower than pad_roll_settled_speed_m_s after
+  /// at least pad_roll_min_settle_s), at most pad_roll_settle_s, before the foot takes load.
+  double pad_roll_settle_s = 0.1;
+  double pad_roll_min_settle_s = 0.02;
+  double pad_roll_settled_speed_m_s = 0.02;
   /// The landing magnet is commanded on no earlier than the schedule's lead and only once the
   /// ankle is this close to the surface (pulses fired in the air do not count).
   double magnet_on_distance_m = 0.003;

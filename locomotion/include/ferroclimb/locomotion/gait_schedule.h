@@ -43,7 +43,9 @@ struct GaitConfig {
   /// step's body pose, at or below this fraction of the actuators' speed limit. The planner's
   /// corner steps (up to 0.45 m) asked up to 30 rad/s in 0.4 s against the motors' 10.5 rad/s:
   /// the foot lagged its path and landed off target. The built-in crawls peak at 7.9 (wall,
-  /// ceiling) and 10.2 rad/s (ground) and keep their durations.
+  /// ceiling) and 10.2 rad/s (ground). The path is followed relative to the body as it is planned
+  /// to move (on the ground it still shifts during the swing's first part,
+  /// ground_shift_into_swing), as the MPC's swing set-points feed it forward.
   double swing_max_joint_speed_fraction = 1.0;
   /// Shifts last at least distance / max_body_speed and angle / max_body_rate (mean values).
   double max_body_speed_m_s = 0.4;
@@ -57,6 +59,8 @@ struct GaitConfig {
   /// depth before the touchdown counts as missed.
   double touchdown_search_speed_m_s = 0.08;
   double touchdown_search_depth_m = 0.03;
+  /// A pad that touches down tilted is rolled flat at this rate (core/pad_landing.h).
+  double pad_roll_rate_rad_s = 3.0;
 
   /// The magnet timings of `magnet` (switch-off time as the off lead).
   static GaitConfig forMagnet(const MagnetParams& magnet);
@@ -73,6 +77,8 @@ struct GaitPhase {
   /// later holds the motion's end until end_s, so a retimed phase never makes the reference jump.
   /// A ground shift's motion may outlast the phase and end inside the following swing.
   double motion_s = 0.0;
+  /// A swing's last roll_s of motion_s roll its pad flat after the touchdown (trajectories.h).
+  double roll_s = 0.0;
 };
 
 /// Reference of one foot at a time: stance (its foothold) or swing (on its trajectory).
@@ -114,7 +120,9 @@ class GaitSchedule {
   /// later phase with it: a late or early touchdown, a held-back lift-off.
   void retimePhaseEnd(int phase, double end_s);
 
-  /// Planned lift-off and touchdown of plan step `step`.
+  /// The swing of plan step `step` (its curve, the pad's roll after it).
+  const SwingTrajectory& swing(int step) const { return swings_.at(step); }
+  /// Planned lift-off and touchdown of plan step `step` (the touchdown before the pad's roll).
   double liftOff_s(int step) const;
   double touchdown_s(int step) const;
   double magnetOffTime_s(int step) const { return liftOff_s(step) - config_.magnet_off_lead_s; }

@@ -53,9 +53,10 @@ enum class SwingTiming {
 
 /// The swing of one ankle centre: it leaves `p_from` along `n_from` (the old surface's normal),
 /// peaks about `clearance_m` off the surfaces and comes down onto `p_to` along `n_to`: a cubic
-/// Bézier curve whose end tangents are the normals, timed as `timing` says. Past the end (a late
-/// touchdown) the ankle keeps descending along −n_to at `search_speed_m_s`, for at most
-/// `search_depth_m`.
+/// Bézier curve whose end tangents are the normals, timed as `timing` says. Then, with a roll set,
+/// the pad that touched tilted at `p_to` is rolled flat onto its foothold (core/pad_landing.h): the
+/// ankle turns about the pivot (minimum jerk in angle). Past the end (a late touchdown) the ankle
+/// keeps descending along −n_to at `search_speed_m_s`, for at most `search_depth_m`.
 class SwingTrajectory {
  public:
   SwingTrajectory() = default;
@@ -63,9 +64,18 @@ class SwingTrajectory {
                   const Eigen::Vector3d& p_to, const Eigen::Vector3d& n_to, double clearance_m,
                   double duration_s, SwingTiming timing = SwingTiming::kMinJerkParameter);
 
+  /// The roll after the curve: by `angle_rad` about the unit `axis` through `pivot`, over
+  /// `duration_s`.
+  void setRoll(const Eigen::Vector3d& pivot, const Eigen::Vector3d& axis, double angle_rad,
+               double duration_s);
+
   /// `t_s` since lift-off; beyond duration_s() the touchdown search.
   PointReference at(double t_s, double search_speed_m_s = 0.05, double search_depth_m = 0.03) const;
-  double duration_s() const { return duration_s_; }
+  /// The curve's and the roll's time together.
+  double duration_s() const { return duration_s_ + roll_s_; }
+  /// The curve's end, where the foot touches down: the roll's duration before duration_s().
+  double touchdown_s() const { return duration_s_; }
+  double roll_s() const { return roll_s_; }
   const Eigen::Vector3d& target() const { return path_.controlPoints()[3]; }
   const Eigen::Vector3d& targetNormal() const { return n_to_; }
   /// Length of the swing's path (the Bézier curve), m.
@@ -84,6 +94,12 @@ class SwingTrajectory {
   Eigen::Vector3d n_to_ = Eigen::Vector3d::UnitZ();
   double duration_s_ = 1.0;
   SwingTiming timing_ = SwingTiming::kMinJerkParameter;
+  Eigen::Vector3d roll_pivot_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d roll_axis_ = Eigen::Vector3d::UnitZ();
+  double roll_angle_rad_ = 0.0;
+  double roll_s_ = 0.0;
+  /// Where the ankle stands when the roll is done (the curve's end without one).
+  Eigen::Vector3d end_ = Eigen::Vector3d::Zero();
 };
 
 }  // namespace ferroclimb

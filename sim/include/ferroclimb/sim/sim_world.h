@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -95,6 +96,9 @@ struct FootTruth {
   /// pad within reach pulls the foot towards the steel, nothing is being pulled off).
   double normal_pull_N = 0.0;
   double tangential_N = 0.0;  ///< shear magnitude at the contact, N
+  /// Angle between the pad's face normal (face centre to ankle) and the contact normal, rad; NaN
+  /// while no surface is within the magnet's reach.
+  double pad_tilt_rad = std::numeric_limits<double>::quiet_NaN();
   /// What the magnet holds here now: normal_hold_N × EPM force fraction × material × condition, N.
   double adhesion_capacity_N = 0.0;
   MagnetState magnet_state = MagnetState::kOff;
