@@ -196,7 +196,8 @@ struct CrawlController::Impl {
     bool active = false;
     Leg leg = Leg::kLF;
     double start_s = 0.0, duration_s = 0.0, angle_rad = 0.0, touched_at_s = 0.0;
-    double drag_N = 0.0;  ///< the foot's push along the roll's motion, low-passed
+    double drag_N = 0.0;     ///< the foot's push along the roll's motion, low-passed
+    double extra_rad = 0.0;  ///< rolled beyond the predicted tilt
     Eigen::Vector3d last_ankle = Eigen::Vector3d::Zero();  ///< the ankle a tick ago
     bool stopped = false;    ///< the roll's motion is over (done, or stopped by the drag) ...
     double stopped_s = 0.0;  ///< ... since then: the pad settles
@@ -233,6 +234,7 @@ struct CrawlController::Impl {
     roll.duration_s = std::max(2.0 * config.tick_period_s, r.tilt_rad / rate);
     roll.touched_at_s = touched_at_s;
     roll.drag_N = 0.0;
+    roll.extra_rad = 0.0;
     roll.stopped = false;
     roll.pivot = r.pivot_world;
     roll.axis = r.axis_world;
@@ -448,7 +450,17 @@ struct CrawlController::Impl {
           roll.drag_N += 0.1 * (drag_N - roll.drag_N);
           const bool dragged = t - roll.start_s >= config.pad_roll_blank_s &&
                                roll.drag_N > config.pad_roll_max_drag_N;
-          if (dragged || t - roll.start_s >= roll.duration_s) {
+          // Past the predicted tilt (the pad hung off its tibia's axis), the roll goes on while
+          // the ankle still stands higher above the surface (the plane through the pivot) than a
+          // flat pad puts it: r sin θ − L (1 − cos θ) for a residual tilt θ, 1.5 mm at 3°.
+          const double height = roll.n.dot(estimator.ankle_world(leg) - roll.pivot) - footLength();
+          const bool done = t - roll.start_s >= roll.duration_s;
+          if (done && !dragged && height > config.pad_roll_flat_height_m &&
+              roll.extra_rad < config.pad_roll_max_extra_rad) {
+            const double step = config.gait.pad_roll_rate_rad_s * 0.25 * tick;
+            roll.angle_rad += step;
+            roll.extra_rad += step;
+          } else if (dragged || done) {
             roll.stopped = true;
             roll.stopped_s = t;
           }

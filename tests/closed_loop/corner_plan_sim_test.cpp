@@ -1,11 +1,16 @@
-// The foothold planner's plan down a concave wall-to-floor corner, planned on the scene's true
-// surfaces, walked by the MPC in the MuJoCo simulation to the goal. Before the corner fixes in
-// locomotion/ (swings stretched to the motors' speed, the MPC's cone within the pad's tipping
-// limit) this plan ended in a fall after 3 of its 9 steps (a leg touched the structure at 3.3 s).
+// The foothold planner's corner plans, planned on the scenes' true surfaces with the default
+// configuration (every budget counts work, so a plan does not depend on the load), walked by the
+// MPC in the MuJoCo simulation with the default latency to the goal; every pad that touched down
+// beyond its flip angle is rolled flat (core/pad_landing.h). One stored case per corner family that
+// walks to the goal: ground_to_wall seed 1, wall_to_ceiling seed 2, ceiling_to_wall seed 3 (6 of
+// the 12 stored cases walk, docs/LOCOMOTION.md); wall_to_ground has none yet.
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
+#include <tuple>
 
 #include "ferroclimb/closed_loop/sim_run.h"
 #include "ferroclimb/core/robot_model.h"
@@ -16,20 +21,20 @@
 namespace ferroclimb {
 namespace {
 
-TEST(CornerPlanSim, MpcWalksThePlannersGroundToWallPlanToTheGoal) {
-  // One corner plan, planned with the default configuration (every budget counts work, so the
-  // plan does not depend on the load) and walked with the default latency. Of the 12 stored
-  // corner cases (4 scenes x seeds 1-3) this is one of the two that reach the goal since the
-  // executable model and the slip detection (docs/LOCOMOTION.md); the issue's "a walked plan per
-  // corner family" is not met yet.
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+class CornerPlanSim : public ::testing::TestWithParam<std::tuple<const char*, int>> {};
+
+TEST_P(CornerPlanSim, MpcWalksThePlannersPlanToTheGoalAndRollsEveryTiltedPadFlat) {
+  const auto [name, seed] = GetParam();
   const RobotModel robot =
       RobotModel::load(std::string(FERROCLIMB_SOURCE_DIR) + "/config/magnecko.yaml");
   const Scene scene =
-      loadScene(std::string(FERROCLIMB_SOURCE_DIR) + "/datasets/scenes/ground_to_wall.yaml");
+      loadScene(std::string(FERROCLIMB_SOURCE_DIR) + "/datasets/scenes/" + name + ".yaml");
   const SceneMesh mesh(scene);
   const SurfaceMap map = SurfaceMap::fromScene(mesh, robot.adhesion());
   FootholdPlannerConfig config;
-  config.seed = 1;
+  config.seed = seed;
   FootholdPlanner planner(robot, map, config);
   const PlanResult planned = planner.plan(makePlanRequest(scene, map, robot, "", ""));
   ASSERT_EQ(planned.status, PlanStatus::kFound) << planned.message;
@@ -48,7 +53,40 @@ TEST(CornerPlanSim, MpcWalksThePlannersGroundToWallPlanToTheGoal) {
       << "every planned step walked";
   EXPECT_LT(r.max_base_position_error_m, 0.05);
   EXPECT_EQ(r.mpc_failures, 0);
+
+  // A pad that touched beyond atan(r / L) = 26.6° (where a press alone rolls it further over) has
+  // been rolled to within 15° of flat when its foot stands (without the roll such pads stood at
+  // 38-46°). What the stance does with it afterwards is not asserted: on ceiling_to_wall a pad that
+  // stood 13° off flat rolled back to 51° under the MPC's shear (docs/LOCOMOTION.md).
+  const double flip = std::atan(robot.magnet().pad_radius_m / robot.legGeometry().foot_length_m);
+  int rolled = 0;
+  for (int l = 0; l < kNumLegs; ++l) {
+    bool airborne = false;
+    double touch_tilt = 0.0;
+    for (size_t k = 1; k < r.samples.size(); ++k) {
+      const FootSample& f = r.samples[k].feet[l];
+      const FootSample& before = r.samples[k - 1].feet[l];
+      if (!f.planned_stance && !f.contact) airborne = true;
+      if (!f.planned_stance && f.contact && airborne) {
+        touch_tilt = std::max(touch_tilt, f.pad_tilt_rad);
+        airborne = false;
+      }
+      if (f.planned_stance && !before.planned_stance && touch_tilt > flip) {
+        ++rolled;
+        EXPECT_LT(f.pad_tilt_rad, 15.0 * kDeg)
+            << name << ": " << toString(static_cast<Leg>(l)) << " touched at " << touch_tilt / kDeg
+            << " deg, stood at t = " << r.samples[k].t_s;
+      }
+      if (f.planned_stance) touch_tilt = 0.0;
+    }
+  }
+  EXPECT_GE(rolled, 1) << "a corner walk lands pads beyond the flip angle";
 }
+
+INSTANTIATE_TEST_SUITE_P(Corners, CornerPlanSim,
+                         ::testing::Values(std::make_tuple("ground_to_wall", 1),
+                                           std::make_tuple("wall_to_ceiling", 2),
+                                           std::make_tuple("ceiling_to_wall", 3)));
 
 }  // namespace
 }  // namespace ferroclimb

@@ -97,6 +97,10 @@ struct CrawlControllerConfig {
   double pad_roll_max_drag_N = 15.0;
   /// ... looked at only this long after the touchdown (its impact pushes too).
   double pad_roll_blank_s = 0.05;
+  /// Past the predicted tilt the roll goes on, at a quarter of its rate and for at most
+  /// pad_roll_max_extra_rad, while the ankle stands more than this above where a flat pad puts it.
+  double pad_roll_flat_height_m = 0.0015;
+  double pad_roll_max_extra_rad = 0.35;
   /// The rolling leg's gains (an impedance about the roll) and the force it presses with.
   double kp_roll_Nm_per_rad = 50.0;
   double kd_roll_Nm_s_per_rad = 1.5;
