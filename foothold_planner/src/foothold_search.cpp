@@ -366,7 +366,8 @@ class CrawlSearch {
       double life;
       Foothold f;
       Eigen::Vector3d q;
-      double clearance_m = 0.0;  ///< the swing's lift, once checked
+      Eigen::Vector3d touchdown_ankle;  ///< where the swing ends (core/pad_landing.h)
+      double clearance_m = 0.0;         ///< the swing's lift, once checked
     };
     std::vector<Scored> scored;
     int reachable = 0;
@@ -417,7 +418,7 @@ class CrawlSearch {
       const double value = lifeValue(l);
       scored.push_back(
           {value - 0.5 * lateral - 0.1 * (p - target).norm() + 0.05 * le.tilt_margin_rad, value, f,
-           le.q, 0.0});
+           le.q, landing.ankle_world, 0.0});
     }
     std::sort(scored.begin(), scored.end(),
               [](const Scored& a, const Scored& b) { return a.score > b.score; });
@@ -507,11 +508,11 @@ class CrawlSearch {
       }
       // The swing at the plan's clearance, else lifted higher over what it hits.
       double clearance = cfg_.swing_clearance_m;
-      auto problem = world_.swingProblem(T, leg, cur.feet[li], f, clearance);
+      auto problem = world_.swingProblem(T, leg, cur.feet[li], f, c.touchdown_ankle, clearance);
       while (problem == RejectReason::kCollision && cfg_.swing_clearance_step_m > 0.0 &&
              clearance + cfg_.swing_clearance_step_m <= cfg_.max_swing_clearance_m + 1e-9) {
         clearance += cfg_.swing_clearance_step_m;
-        problem = world_.swingProblem(T, leg, cur.feet[li], f, clearance);
+        problem = world_.swingProblem(T, leg, cur.feet[li], f, c.touchdown_ankle, clearance);
       }
       if (problem) {
         reject(leg, step, p, *problem);

@@ -223,19 +223,13 @@ class Checker {
   // the planning limits, the leg's shapes and the foot (held along the tibia by the ankle's
   // springs; its axis short of the face by kSwingFootShort_m, as the planner) clear of the
   // structure.
-  bool swing(int step, const PlanStep& s, double clearance) {
+  bool swing(int step, const PlanStep& s, const Eigen::Vector3d& touchdown_ankle_world,
+             double clearance) {
     const double L = robot_.legGeometry().foot_length_m;
     const LegKinematics& kin = robot_.leg(s.leg);
-    // It ends where the tilted pad touches down, short of the foothold (core/pad_landing.h).
-    const PadLanding touchdown =
-        padLanding(kin, s.T_world_base, s.to.p_world, s.to.n_world, robot_.magnet().pad_radius_m);
-    if (!touchdown.ok) {
-      issue(step, "swing of " + toString(s.leg) + ": the leg does not reach the touchdown of " +
-                      fmt(s.to.p_world));
-      return false;
-    }
+    // It ends where the tilted pad touches down, short of the foothold (landing() below).
     const SwingPath path(s.from.p_world + L * s.from.n_world.normalized(), s.from.n_world,
-                         touchdown.ankle_world, s.to.n_world, clearance);
+                         touchdown_ankle_world, s.to.n_world, clearance);
     const Eigen::Isometry3d Tinv = s.T_world_base.inverse();
     const int n = path.samplesFor(0.01);
     Eigen::Vector3d prev = path.point(0.0);
@@ -273,27 +267,28 @@ class Checker {
   // The foot lands along its tibia (the ankle's springs), short of the foothold, and its pad is
   // rolled flat onto it (core/pad_landing.h): at the step's body pose the leg must reach the
   // touchdown within the planning limits, the pad meeting the surface within
-  // LegGeometry::landing_tilt_limit_rad.
-  bool landing(int step, const PlanStep& s) {
+  // LegGeometry::landing_tilt_limit_rad. The touchdown, where the leg reaches it (the swing is
+  // checked to there); none where the stance on the foothold has no IK (the stance check after
+  // the step reports that).
+  std::optional<PadLanding> landing(int step, const PlanStep& s) {
     const LegKinematics& kin = robot_.leg(s.leg);
     std::string why;
     const auto q = legJoints(s.T_world_base, s.leg, s.to, std::nullopt, why);
-    if (!q) return true;  // the stance check after the step reports it
+    if (!q) return std::nullopt;
     const PadLanding touchdown = padLanding(kin, s.T_world_base, s.to.p_world, s.to.n_world,
                                             robot_.magnet().pad_radius_m, *q);
     if (!touchdown.ok || !kin.withinPlanningLimits(touchdown.q)) {
       issue(step, "foot " + toString(s.leg) + ": the leg does not reach the touchdown of " +
                       fmt(s.to.p_world) + " within the joint limits' planning margin");
-      return false;
+      return std::nullopt;
     }
-    const double tilt = touchdown.tilt_rad;
-    if (tilt <= kin.geometry().landing_tilt_limit_rad + 1e-9) return true;
-    issue(step, "foot " + toString(s.leg) + " lands tilted by " +
-                    std::to_string(tilt * 180.0 / kPi) + " deg (limit " +
-                    std::to_string(kin.geometry().landing_tilt_limit_rad * 180.0 /
-                                   3.14159265358979323846) +
-                    ")");
-    return false;
+    const double limit = kin.geometry().landing_tilt_limit_rad;
+    if (touchdown.tilt_rad > limit + 1e-9) {
+      issue(step, "foot " + toString(s.leg) + " lands tilted by " +
+                      std::to_string(touchdown.tilt_rad * 180.0 / kPi) + " deg (limit " +
+                      std::to_string(limit * 180.0 / kPi) + ")");
+    }
+    return touchdown;
   }
 
   PlanCheckReport run(const FootholdPlan& plan, const std::optional<PlanGoal>& goal) {
@@ -312,8 +307,9 @@ class Checker {
       std::array<bool, kNumLegs> three = {true, true, true, true};
       three[index(s.leg)] = false;
       support(ki, s.T_world_base, st[k].feet, three, q_prev, gravity);
-      swing(ki, s, plan.swingClearance_m(s));
-      landing(ki, s);
+      if (const std::optional<PadLanding> touchdown = landing(ki, s)) {
+        swing(ki, s, touchdown->ankle_world, plan.swingClearance_m(s));
+      }
       q_prev[index(s.leg)].reset();  // the swing leg comes down on whatever branch fits
       support(ki, s.T_world_base, st[k + 1].feet, {true, true, true, true}, q_prev, gravity);
     }

@@ -1,6 +1,5 @@
 #include "planner_checks.h"
 
-#include "ferroclimb/core/pad_landing.h"
 #include "ferroclimb/core/swing_path.h"
 
 #include <algorithm>
@@ -274,17 +273,14 @@ StanceEvaluation MapWorld::evaluateShift(const Eigen::Isometry3d& a, const Eigen
 
 std::optional<RejectReason> MapWorld::swingProblem(const Eigen::Isometry3d& T, Leg leg,
                                                    const Foothold& from, const Foothold& to,
+                                                   const Eigen::Vector3d& touchdown_ankle_world,
                                                    double clearance_m) const {
   const double L = robot_.legGeometry().foot_length_m;
   // The path the gait executes (core/swing_path.h), every centimetre, as the checker samples (at
   // 2 cm a joint limit between two samples slipped through).
-  // It ends where the tilted pad touches down, short of the foothold (core/pad_landing.h).
   const LegKinematics& kin = robot_.leg(leg);
-  const PadLanding landing =
-      padLanding(kin, T, to.p_world, to.n_world, robot_.magnet().pad_radius_m);
-  if (!landing.ok) return RejectReason::kUnreachable;
   const SwingPath path(from.p_world + L * from.n_world.normalized(), from.n_world,
-                       landing.ankle_world, to.n_world, clearance_m);
+                       touchdown_ankle_world, to.n_world, clearance_m);
   const Eigen::Isometry3d Tinv = T.inverse();
   const int n = path.samplesFor(0.01);
   Eigen::Vector3d prev = path.point(0.0);

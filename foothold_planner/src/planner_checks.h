@@ -69,10 +69,12 @@ class MapWorld {
   StanceEvaluation evaluateShift(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                                  const PlanStance& feet, const Eigen::Vector3d& gravity_world,
                                  const StaticStabilityChecker& stability) const;
-  /// The swing of `leg` from `from` to `to` with the body still at T_world_base: lift along the
-  /// old normal by `clearance_m`, straight across, down along the new normal; reachable and free.
+  /// The swing of `leg` from `from` to the touchdown ankle `touchdown_ankle_world` (short of
+  /// foothold `to`, core/pad_landing.h) with the body still at T_world_base, on the gait's path
+  /// (core/swing_path.h) lifted by `clearance_m`: reachable within the planning limits and free.
   std::optional<RejectReason> swingProblem(const Eigen::Isometry3d& T_world_base, Leg leg,
                                            const Foothold& from, const Foothold& to,
+                                           const Eigen::Vector3d& touchdown_ankle_world,
                                            double clearance_m) const;
 
  private:

@@ -104,8 +104,8 @@ struct CrawlController::Impl {
   int off_sent_step = -1;
   int on_sent_step = -1;
   double liftoff_wait_since_s = -1.0;
-  double push_baseline_N = 0.0;
-  /// The force the swinging foot seemed to exert early in its swing (its own weight and motion).
+  /// The force the swinging foot seemed to exert early in its swing (its own weight and motion):
+  /// the level its push onto the surface and its drag while rolling are measured against.
   Eigen::Vector3d force_baseline_world = Eigen::Vector3d::Zero();
   double contact_signal_s = 0.0;
   double unreachable_s = 0.0;
@@ -279,13 +279,11 @@ struct CrawlController::Impl {
       v->setZero();
       return;
     }
-    const double s = std::clamp((t - roll.start_s) / roll.duration_s, 0.0, 1.0);
-    const double b = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
-    const double db = 30.0 * s * s * (1.0 - s) * (1.0 - s) / roll.duration_s;
+    const MinJerk m = minJerk((t - roll.start_s) / roll.duration_s);
     const Eigen::Vector3d r =
-        Eigen::AngleAxisd(b * roll.angle_rad, roll.axis) * (roll.ankle0 - roll.pivot);
+        Eigen::AngleAxisd(m.s * roll.angle_rad, roll.axis) * (roll.ankle0 - roll.pivot);
     *p = roll.pivot + r;
-    *v = db * roll.angle_rad * roll.axis.cross(r);
+    *v = (m.ds_dtau / roll.duration_s * roll.angle_rad) * roll.axis.cross(r);
   }
 
   double footLength() const { return robot.legGeometry().foot_length_m; }
@@ -380,16 +378,6 @@ struct CrawlController::Impl {
     const Eigen::FullPivLU<Eigen::Matrix3d> lu(robot.leg(leg).jacobian(q).transpose());
     if (!lu.isInvertible()) return Eigen::Vector3d::Zero();
     return telemetry.estimate.T_world_base.linear() * Eigen::Vector3d(lu.solve(tau));
-  }
-
-  /// Ankle of `leg` against its swing target: signed distance along the target normal and the
-  /// force the foot pushes onto the surface (from the measured torques).
-  void touchdownSignals(Leg leg, const PlanStep& step, const RobotMeasurement& m, double* distance,
-                        double* push_N) const {
-    const Eigen::Vector3d n = step.to.n_world.normalized();
-    const Eigen::Vector3d target = step.to.p_world + footLength() * n;
-    *distance = n.dot(estimator.ankle_world(leg) - target);
-    *push_N = -n.dot(exertedForce_world(leg, m));
   }
 
   /// The swinging foot of the current phase stands: held where it is now, pressed a little
@@ -526,8 +514,12 @@ struct CrawlController::Impl {
           off_sent_step = next;
         }
       }
-      double distance = 0.0, push = 0.0;
-      touchdownSignals(leg, step, m, &distance, &push);
+      // The ankle against its planned position, along the target normal, and the force the foot
+      // exerts (from the measured torques).
+      const Eigen::Vector3d n_to = step.to.n_world.normalized();
+      const double distance =
+          n_to.dot(estimator.ankle_world(leg) - (step.to.p_world + footLength() * n_to));
+      const Eigen::Vector3d exerted = exertedForce_world(leg, m);
       if (on_sent_step < p.step && t >= schedule.magnetOnTime_s(p.step) &&
           distance <= config.magnet_on_distance_m) {
         commandMagnet(leg, true, t);
@@ -538,15 +530,15 @@ struct CrawlController::Impl {
       // The swing leg's own weight and motion show up in the torque-estimated push: compare with
       // its level early in the swing, when the foot is surely in the air.
       if (progress < 0.5) {
-        push_baseline_N = push_samples == 0 ? push : 0.9 * push_baseline_N + 0.1 * push;
-        const Eigen::Vector3d f = exertedForce_world(leg, m);
-        force_baseline_world =
-            push_samples == 0 ? f : Eigen::Vector3d(0.9 * force_baseline_world + 0.1 * f);
+        force_baseline_world = push_samples == 0
+                                   ? exerted
+                                   : Eigen::Vector3d(0.9 * force_baseline_world + 0.1 * exerted);
         ++push_samples;
       }
+      // The push onto the surface beyond that level.
+      const double push_N = -n_to.dot(exerted - force_baseline_world);
       // Blocked by the surface: the ankle stays behind its reference, which keeps descending
       // along the normal at the end of the swing and during the touchdown search.
-      const Eigen::Vector3d n_to = step.to.n_world.normalized();
       // The swing's reference at t: during the search the phase's end is retimed to t + tick each
       // tick, so t itself may already sit on the boundary of the next phase.
       const double t_in_swing = std::min(t, p.end_s - 1e-6);
@@ -556,9 +548,9 @@ struct CrawlController::Impl {
         searchReference(t, &reference, &v_unused);
       }
       const double gap = n_to.dot(estimator.ankle_world(leg) - reference);
-      const bool contact_signal = (progress >= config.touchdown_min_progress &&
-                                   push - push_baseline_N >= config.touchdown_force_N) ||
-                                  (progress >= 1.0 && gap >= config.touchdown_gap_m);
+      const bool contact_signal =
+          (progress >= config.touchdown_min_progress && push_N >= config.touchdown_force_N) ||
+          (progress >= 1.0 && gap >= config.touchdown_gap_m);
       // The signal must persist: swing dynamics give short torque spikes.
       contact_signal_s = contact_signal ? contact_signal_s + config.tick_period_s : 0.0;
       if (contact_signal_s >= config.touchdown_persistence_s) {
@@ -702,8 +694,10 @@ struct CrawlController::Impl {
       const int i = index(roll.leg);
       in.ankle_override[i] = true;
       // The MPC's horizon sees the foot without load until the roll and its settling are done.
-      in.unloaded_until_s[i] = (roll.stopped ? roll.stopped_s : roll.start_s + roll.duration_s) +
-                               config.pad_roll_settle_s;
+      // (A roll that goes on past its planned time to lay the pad flat is expected done now.)
+      in.unloaded_until_s[i] =
+          (roll.stopped ? roll.stopped_s : std::max(t, roll.start_s + roll.duration_s)) +
+          config.pad_roll_settle_s;
       rollReference(t + config.tick_period_s, &in.ankle_override_p_world[i],
                     &in.ankle_override_v_world[i]);
     } else if (searching(t + config.tick_period_s)) {

@@ -141,8 +141,9 @@ LoopResult runLoop(const std::string& scene_name, double duration_s,
 
 class MpcTrackerCrawl : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(MpcTrackerCrawl, FollowsTheGaitThroughLiftOffsAndTouchdowns) {
-  const LoopResult r = runLoop(GetParam(), 6.0);
+// The tracker follows the gait: no fatal failure, few failed solves, the body near its reference,
+// stance ankles where they stand, no pull beyond the magnets' allowance, progress.
+void expectFollowsTheGait(const LoopResult& r) {
   EXPECT_FALSE(r.fatal);
   EXPECT_GT(r.solves, 500);
   EXPECT_LE(r.failures, r.solves / 50) << r.failures << " of " << r.solves << " solves failed";
@@ -152,17 +153,14 @@ TEST_P(MpcTrackerCrawl, FollowsTheGaitThroughLiftOffsAndTouchdowns) {
   EXPECT_GT(r.distance_m, 0.1);
 }
 
+TEST_P(MpcTrackerCrawl, FollowsTheGaitThroughLiftOffsAndTouchdowns) {
+  expectFollowsTheGait(runLoop(GetParam(), 6.0));
+}
+
 // The same with every solve's result applied 10 ms after its start, the previous solution running
 // meanwhile (the simulation's default latency).
 TEST_P(MpcTrackerCrawl, FollowsTheGaitWhenEachResultArrivesTenMillisecondsLate) {
-  const LoopResult r = runLoop(GetParam(), 6.0, MpcLatency::kFixed, 0.010);
-  EXPECT_FALSE(r.fatal);
-  EXPECT_GT(r.solves, 500);
-  EXPECT_LE(r.failures, r.solves / 50) << r.failures << " of " << r.solves << " solves failed";
-  EXPECT_LT(r.max_base_error_m, 0.03);
-  EXPECT_LT(r.max_stance_ankle_drift_m, 0.01);
-  EXPECT_LT(r.max_pull_over_adhesion_N, 5.0);
-  EXPECT_GT(r.distance_m, 0.1);
+  expectFollowsTheGait(runLoop(GetParam(), 6.0, MpcLatency::kFixed, 0.010));
 }
 
 // A foot that stands 2 cm off its planned foothold when it lifts: the swing set-point starts where
