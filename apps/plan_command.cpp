@@ -66,28 +66,30 @@ nlohmann::json footJson(const Foothold& f) {
 }
 
 /// Tilt the pad of `s` lands with, tibia against the surface normal at the touchdown short of the
-/// foothold (core/pad_landing.h), the step's body pose, the leg's preferred IK branch; NaN where
-/// the leg does not reach it.
-double landingTilt_rad(const RobotModel& robot, const PlanStep& s) {
+/// foothold (core/pad_landing.h), the step's body pose, on the IK branch the plan stands on (the
+/// leg's joints in the stance after the step, `q_after`); NaN where the leg does not reach it.
+double landingTilt_rad(const RobotModel& robot, const PlanStep& s, const Eigen::Vector3d& q_after) {
   const PadLanding landing = padLanding(robot.leg(s.leg), s.T_world_base, s.to.p_world,
-                                        s.to.n_world, robot.magnet().pad_radius_m);
+                                        s.to.n_world, robot.magnet().pad_radius_m, q_after);
   return landing.ok ? landing.tilt_rad : std::numeric_limits<double>::quiet_NaN();
 }
 
 nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::string& scene,
                         const RobotModel& robot) {
   nlohmann::json steps = nlohmann::json::array();
-  for (const PlanStep& s : r.plan.steps) {
-    steps.push_back({{"leg", toString(s.leg)},
-                     {"to", toJson(s.to.p_world)},
-                     {"normal", toJson(s.to.n_world)},
-                     {"surface_id", s.to.surface_id},
-                     {"quality", s.to.quality},
-                     {"body", poseJson(s.T_world_base)},
-                     {"stability_margin", s.stability_margin},
-                     {"adhesion_margin", s.adhesion_margin},
-                     {"tilt_margin_rad", s.tilt_margin_rad},
-                     {"landing_tilt_rad", landingTilt_rad(robot, s)}});
+  for (size_t k = 0; k < r.plan.steps.size(); ++k) {
+    const PlanStep& s = r.plan.steps[k];
+    steps.push_back(
+        {{"leg", toString(s.leg)},
+         {"to", toJson(s.to.p_world)},
+         {"normal", toJson(s.to.n_world)},
+         {"surface_id", s.to.surface_id},
+         {"quality", s.to.quality},
+         {"body", poseJson(s.T_world_base)},
+         {"stability_margin", s.stability_margin},
+         {"adhesion_margin", s.adhesion_margin},
+         {"tilt_margin_rad", s.tilt_margin_rad},
+         {"landing_tilt_rad", landingTilt_rad(robot, s, r.plan.stances[k + 1].q[index(s.leg)])}});
     if (s.swing_clearance_m > 0.0) steps.back()["swing_clearance_m"] = s.swing_clearance_m;
   }
   const bool found = r.status == PlanStatus::kFound;

@@ -143,6 +143,33 @@ IkResult LegKinematics::inverseFoot(const Eigen::Vector3d& p_base_foot,
   return inverse(p_base_foot + geometry_.foot_length_m * n_base.normalized());
 }
 
+bool LegKinematics::kneeUp(const Eigen::Vector3d& q) const { return q[2] >= 0.0; }
+
+bool LegKinematics::reachesOver(const Eigen::Vector3d& q) const {
+  // The ankle's radial distance from the yaw axis along the leg's plane (inverse(): u < 0).
+  const double yaw = zero_yaw_rad_ + q[0];
+  const Eigen::Vector3d d = ankle_base(q) - p_base_hip_;
+  return d.x() * std::cos(yaw) + d.y() * std::sin(yaw) < 0.0;
+}
+
+bool LegKinematics::sameBranch(const Eigen::Vector3d& q, const IkSolution& s) const {
+  return kneeUp(q) == s.knee_up && reachesOver(q) == s.reach_over;
+}
+
+IkResult LegKinematics::inverseOnBranch(const Eigen::Vector3d& p_base_ankle,
+                                        const Eigen::Vector3d& q_branch) const {
+  IkResult result = inverse(p_base_ankle);
+  if (result.status == IkStatus::kSingular) return result;
+  result.status = IkStatus::kUnreachable;
+  for (const IkSolution& s : result.solutions) {
+    if (!sameBranch(q_branch, s)) continue;
+    result.q = s.q;
+    result.status = s.within_limits ? IkStatus::kOk : IkStatus::kOutOfLimits;
+    break;
+  }
+  return result;
+}
+
 Eigen::Vector3d LegKinematics::tibiaDirection_base(const Eigen::Vector3d& q) const {
   const double yaw = zero_yaw_rad_ + q[0];
   const Eigen::Vector3d x_leg(std::cos(yaw), std::sin(yaw), 0.0);

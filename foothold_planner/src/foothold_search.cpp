@@ -392,7 +392,9 @@ class CrawlSearch {
         continue;
       }
       ++out_.stats.candidates;
-      const LegEvaluation le = world_.legKinematics(T, leg, f);
+      // On the branch the leg lifts off with: the swing keeps it (the controller's IK follows
+      // the leg from where it is).
+      const LegEvaluation le = world_.legKinematics(T, leg, f, nullptr, &shift_ev.q[li]);
       if (!le.ok) {
         reject(leg, step, p, le.reason);
         continue;
@@ -508,11 +510,13 @@ class CrawlSearch {
       }
       // The swing at the plan's clearance, else lifted higher over what it hits.
       double clearance = cfg_.swing_clearance_m;
-      auto problem = world_.swingProblem(T, leg, cur.feet[li], f, c.touchdown_ankle, clearance);
+      auto problem = world_.swingProblem(T, leg, cur.feet[li], f, c.touchdown_ankle, clearance,
+                                         shift_ev.q[li]);
       while (problem == RejectReason::kCollision && cfg_.swing_clearance_step_m > 0.0 &&
              clearance + cfg_.swing_clearance_step_m <= cfg_.max_swing_clearance_m + 1e-9) {
         clearance += cfg_.swing_clearance_step_m;
-        problem = world_.swingProblem(T, leg, cur.feet[li], f, c.touchdown_ankle, clearance);
+        problem = world_.swingProblem(T, leg, cur.feet[li], f, c.touchdown_ankle, clearance,
+                                      shift_ev.q[li]);
       }
       if (problem) {
         reject(leg, step, p, *problem);

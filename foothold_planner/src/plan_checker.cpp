@@ -86,10 +86,12 @@ class Checker {
     return lowest;
   }
 
-  // IK on a branch near q_prev (if given) with limits and tilt; nullopt if none.
+  // IK on a branch near q_prev (if given) with limits and tilt; nullopt if none. With
+  // `lift_off_q` (a swing's target): only on the branch of the joints the leg lifted off with.
   std::optional<Eigen::Vector3d> legJoints(const Eigen::Isometry3d& T, Leg leg, const Foothold& f,
                                            const std::optional<Eigen::Vector3d>& q_prev,
-                                           std::string& why) {
+                                           std::string& why,
+                                           const std::optional<Eigen::Vector3d>& lift_off_q = {}) {
     const LegKinematics& kin = robot_.leg(leg);
     const Eigen::Matrix3d Rt = T.linear().transpose();
     const Eigen::Vector3d n_base = Rt * f.n_world.normalized();
@@ -99,6 +101,7 @@ class Checker {
     bool any_in_limits = false;
     for (const IkSolution& s : ik.solutions) {
       // The joint limits less the margin the MPC's barrier keeps (LegGeometry).
+      if (lift_off_q && !kin.sameBranch(*lift_off_q, s)) continue;
       if (!kin.withinPlanningLimits(s.q)) continue;
       any_in_limits = true;
       if (kin.ankleTilt_rad(s.q, n_base) > kin.geometry().ankle_tilt_limit_rad) continue;
@@ -112,6 +115,7 @@ class Checker {
       why = ik.solutions.empty() ? "out of reach"
             : any_in_limits      ? "ankle tilt beyond its limit"
                                  : "out of joint limits (less their planning margin)";
+      if (lift_off_q) why += " on the IK branch the leg lifts off with";
       return std::nullopt;
     }
     if (q_prev && best_d > config_.max_joint_jump_rad) {
@@ -224,7 +228,7 @@ class Checker {
   // springs; its axis short of the face by kSwingFootShort_m, as the planner) clear of the
   // structure.
   bool swing(int step, const PlanStep& s, const Eigen::Vector3d& touchdown_ankle_world,
-             double clearance) {
+             double clearance, const std::optional<Eigen::Vector3d>& lift_off_q) {
     const double L = robot_.legGeometry().foot_length_m;
     const LegKinematics& kin = robot_.leg(s.leg);
     // It ends where the tilted pad touches down, short of the foothold (landing() below).
@@ -241,7 +245,8 @@ class Checker {
         return false;
       }
       prev = x;
-      const IkResult ik = kin.inverse(Tinv * x);
+      const IkResult ik =
+          lift_off_q ? kin.inverseOnBranch(Tinv * x, *lift_off_q) : kin.inverse(Tinv * x);
       if (ik.status != IkStatus::kOk || !kin.withinPlanningLimits(ik.q)) {
         issue(step, "swing of " + toString(s.leg) + ": ankle at " + fmt(x) + " " +
                         (ik.status != IkStatus::kOk
@@ -270,11 +275,23 @@ class Checker {
   // LegGeometry::landing_tilt_limit_rad. The touchdown, where the leg reaches it (the swing is
   // checked to there); none where the stance on the foothold has no IK (the stance check after
   // the step reports that).
-  std::optional<PadLanding> landing(int step, const PlanStep& s) {
+  // The swing keeps the IK branch the leg lifted off with (`lift_off_q`, its joints at the step's
+  // body pose): the controller's IK follows the leg from where it is. `q_landed`: the stance's
+  // joints on the foothold on that branch.
+  std::optional<PadLanding> landing(int step, const PlanStep& s,
+                                    const std::optional<Eigen::Vector3d>& lift_off_q,
+                                    std::optional<Eigen::Vector3d>& q_landed) {
     const LegKinematics& kin = robot_.leg(s.leg);
     std::string why;
-    const auto q = legJoints(s.T_world_base, s.leg, s.to, std::nullopt, why);
-    if (!q) return std::nullopt;
+    const auto q = legJoints(s.T_world_base, s.leg, s.to, std::nullopt, why, lift_off_q);
+    q_landed = q;
+    if (!q) {
+      if (lift_off_q) {
+        issue(step,
+              "foot " + toString(s.leg) + " cannot stand on " + fmt(s.to.p_world) + ": " + why);
+      }
+      return std::nullopt;
+    }
     const PadLanding touchdown = padLanding(kin, s.T_world_base, s.to.p_world, s.to.n_world,
                                             robot_.magnet().pad_radius_m, *q);
     if (!touchdown.ok || !kin.withinPlanningLimits(touchdown.q)) {
@@ -307,10 +324,13 @@ class Checker {
       std::array<bool, kNumLegs> three = {true, true, true, true};
       three[index(s.leg)] = false;
       support(ki, s.T_world_base, st[k].feet, three, q_prev, gravity);
-      if (const std::optional<PadLanding> touchdown = landing(ki, s)) {
-        swing(ki, s, touchdown->ankle_world, plan.swingClearance_m(s));
+      // The swing leg comes down on the branch it lifted off with.
+      const std::optional<Eigen::Vector3d> lift_off_q = q_prev[index(s.leg)];
+      std::optional<Eigen::Vector3d> q_landed;
+      if (const std::optional<PadLanding> touchdown = landing(ki, s, lift_off_q, q_landed)) {
+        swing(ki, s, touchdown->ankle_world, plan.swingClearance_m(s), lift_off_q);
       }
-      q_prev[index(s.leg)].reset();  // the swing leg comes down on whatever branch fits
+      q_prev[index(s.leg)] = q_landed;
       support(ki, s.T_world_base, st[k + 1].feet, {true, true, true, true}, q_prev, gravity);
     }
     const int fin = static_cast<int>(plan.steps.size());

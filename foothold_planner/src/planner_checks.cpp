@@ -91,7 +91,8 @@ bool MapWorld::pointsClear(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
 }
 
 LegEvaluation MapWorld::legKinematics(const Eigen::Isometry3d& T, Leg leg, const Foothold& f,
-                                      const Eigen::Vector3d* q_prev) const {
+                                      const Eigen::Vector3d* q_prev,
+                                      const Eigen::Vector3d* lift_off_q) const {
   LegEvaluation ev;
   const LegKinematics& kin = robot_.leg(leg);
   const Eigen::Matrix3d Rt = T.linear().transpose();
@@ -104,7 +105,8 @@ LegEvaluation MapWorld::legKinematics(const Eigen::Isometry3d& T, Leg leg, const
   }
   // Branches the planner may use: within the joint limits less the MPC's barrier margin.
   auto usable = [&](const IkSolution& s) {
-    return s.within_limits && kin.withinPlanningLimits(s.q);
+    return s.within_limits && kin.withinPlanningLimits(s.q) &&
+           (!lift_off_q || kin.sameBranch(*lift_off_q, s));
   };
   const double limit = kin.geometry().ankle_tilt_limit_rad;
   const Eigen::Vector3d* chosen = nullptr;
@@ -274,7 +276,8 @@ StanceEvaluation MapWorld::evaluateShift(const Eigen::Isometry3d& a, const Eigen
 std::optional<RejectReason> MapWorld::swingProblem(const Eigen::Isometry3d& T, Leg leg,
                                                    const Foothold& from, const Foothold& to,
                                                    const Eigen::Vector3d& touchdown_ankle_world,
-                                                   double clearance_m) const {
+                                                   double clearance_m,
+                                                   const Eigen::Vector3d& lift_off_q) const {
   const double L = robot_.legGeometry().foot_length_m;
   // The path the gait executes (core/swing_path.h), every centimetre, as the checker samples (at
   // 2 cm a joint limit between two samples slipped through).
@@ -288,7 +291,7 @@ std::optional<RejectReason> MapWorld::swingProblem(const Eigen::Isometry3d& T, L
     const Eigen::Vector3d x = path.point(static_cast<double>(k) / n);
     if (k > 0 && !map_.segmentFree(prev, x)) return RejectReason::kCollision;
     prev = x;
-    const IkResult ik = kin.inverse(Tinv * x);
+    const IkResult ik = kin.inverseOnBranch(Tinv * x, lift_off_q);
     if (ik.status != IkStatus::kOk || !kin.withinPlanningLimits(ik.q))
       return RejectReason::kUnreachable;
     // The leg's links clear the structure too (a knee swung into the wall of a corner) ...

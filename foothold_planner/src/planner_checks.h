@@ -42,9 +42,11 @@ class MapWorld {
   /// max_joint_jump_rad.
   LegEvaluation legAt(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f,
                       const Eigen::Vector3d* q_prev = nullptr) const;
-  /// legAt() without the collision test of the leg segments.
+  /// legAt() without the collision test of the leg segments. With `lift_off_q` (a swing's
+  /// target): only the IK branch of the leg's joints at lift-off, the one the swing lands on.
   LegEvaluation legKinematics(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f,
-                              const Eigen::Vector3d* q_prev = nullptr) const;
+                              const Eigen::Vector3d* q_prev = nullptr,
+                              const Eigen::Vector3d* lift_off_q = nullptr) const;
   /// Leg segments (hip pitch - knee - ankle) at joint angles q free in the map.
   bool legFree(const Eigen::Isometry3d& T_world_base, Leg leg, const Eigen::Vector3d& q) const;
   /// IK and tilt only (no collision): for looking ahead along the path.
@@ -71,11 +73,13 @@ class MapWorld {
                                  const StaticStabilityChecker& stability) const;
   /// The swing of `leg` from `from` to the touchdown ankle `touchdown_ankle_world` (short of
   /// foothold `to`, core/pad_landing.h) with the body still at T_world_base, on the gait's path
-  /// (core/swing_path.h) lifted by `clearance_m`: reachable within the planning limits and free.
+  /// (core/swing_path.h) lifted by `clearance_m`: reachable within the planning limits and free,
+  /// on the IK branch of the leg's joints at lift-off, `lift_off_q`.
   std::optional<RejectReason> swingProblem(const Eigen::Isometry3d& T_world_base, Leg leg,
                                            const Foothold& from, const Foothold& to,
                                            const Eigen::Vector3d& touchdown_ankle_world,
-                                           double clearance_m) const;
+                                           double clearance_m,
+                                           const Eigen::Vector3d& lift_off_q) const;
 
  private:
   StanceEvaluation evaluate(const PlanStance& stance, const std::array<bool, kNumLegs>& support,

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/SVD>
+
 #include <cmath>
 #include <random>
 
@@ -59,6 +61,40 @@ TEST_F(LegKinematicsTest, InverseOfForwardReachesTheTargetOnEveryLeg) {
     }
   }
   EXPECT_GT(checked, 9900);
+}
+
+TEST_F(LegKinematicsTest, TellsTheBranchOfJointAnglesAndSolvesOnIt) {
+  // A random posture lies on exactly one of the closed-form branches of its own ankle, and the IK
+  // restricted to that branch gives it back; a nearby target on that branch is solved close by
+  // (what a swing that keeps its branch does).
+  std::mt19937 rng(11);
+  int checked = 0, knee_down = 0, over = 0;
+  for (Leg l : kAllLegs) {
+    const LegKinematics& leg = model_.leg(l);
+    for (int i = 0; i < 1000; ++i) {
+      const Eigen::Vector3d q = randomJointsWithinLimits(rng);
+      const Eigen::Vector3d p = leg.ankle_base(q);
+      const IkResult ik = leg.inverse(p);
+      if (ik.status == IkStatus::kSingular || std::abs(q[2]) < 1e-3) continue;
+      int on_branch = 0;
+      for (const IkSolution& s : ik.solutions) on_branch += leg.sameBranch(q, s) ? 1 : 0;
+      EXPECT_EQ(on_branch, 1) << q.transpose();
+      const IkResult own = leg.inverseOnBranch(p, q);
+      ASSERT_EQ(own.status, IkStatus::kOk) << q.transpose();
+      EXPECT_LT((own.q - q).norm(), 1e-6) << q.transpose();
+      // (Away from the singularities, where a small ankle motion is a small joint motion.)
+      const double sigma = Eigen::JacobiSVD<Eigen::Matrix3d>(leg.jacobian(q)).singularValues()[2];
+      const IkResult near = leg.inverseOnBranch(p + Eigen::Vector3d(0.002, -0.001, 0.001), q);
+      if (near.status == IkStatus::kOk && sigma > 0.03)
+        EXPECT_LT((near.q - q).norm(), 0.2) << q.transpose();
+      knee_down += leg.kneeUp(q) ? 0 : 1;
+      over += leg.reachesOver(q) ? 1 : 0;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 3000);
+  EXPECT_GT(knee_down, 100);  // both knee branches and ...
+  EXPECT_GT(over, 10);        // ... reaching over occur among the random postures
 }
 
 TEST_F(LegKinematicsTest, ChoosesTheInsectPostureAtTheNominalStance) {

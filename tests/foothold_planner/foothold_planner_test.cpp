@@ -484,6 +484,33 @@ TEST(FootholdPlanner, LandsEveryFootWithinTheLandingTiltAndKeepsJointsInsideThei
   }
 }
 
+TEST(FootholdPlanner, EveryLegKeepsTheIkBranchItStartsOn) {
+  // A swing lands on the IK branch it lifts off with (the controller's IK follows the leg from
+  // where it is), so a plan in which a leg stands on another branch after a step is one the robot
+  // does not walk. With seed 3, wall_to_ground's first ground landing had another branch within
+  // the landing tilt where the one the leg lifts off with touches down 70° tilted (the walk fell).
+  for (const auto& [scene, seed] : std::vector<std::pair<const char*, unsigned>>{
+           {"ground_to_wall", 1}, {"wall_to_ceiling", 1}, {"wall_to_ground", 3}}) {
+    FootholdPlannerConfig config;
+    config.seed = seed;
+    const Outcome o = planAndCheck(scene, "", config);
+    ASSERT_EQ(o.result.status, PlanStatus::kFound) << scene << ": " << o.result.message;
+    EXPECT_TRUE(o.check.ok) << scene << ": " << o.check.summary();
+    const FootholdPlan& p = o.result.plan;
+    for (size_t k = 1; k < p.stances.size(); ++k) {
+      for (Leg leg : kAllLegs) {
+        const LegKinematics& kin = robot().leg(leg);
+        const Eigen::Vector3d& q0 = p.stances[0].q[index(leg)];
+        const Eigen::Vector3d& q = p.stances[k].q[index(leg)];
+        EXPECT_EQ(kin.kneeUp(q), kin.kneeUp(q0))
+            << scene << " stance " << k << " " << toString(leg);
+        EXPECT_EQ(kin.reachesOver(q), kin.reachesOver(q0))
+            << scene << " stance " << k << " " << toString(leg);
+      }
+    }
+  }
+}
+
 // The robot configuration with `from` replaced by `to`, in a folder of its own beside a copy of
 // the camera file it names.
 RobotModel robotWith(const std::string& from, const std::string& to) {

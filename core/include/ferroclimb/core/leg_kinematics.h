@@ -111,6 +111,16 @@ class LegKinematics {
   /// IK for a foothold: the ankle sits foot_length_m above the contact point along the surface
   /// normal.
   IkResult inverseFoot(const Eigen::Vector3d& p_base_foot, const Eigen::Vector3d& n_base) const;
+  /// The IK branch joint angles q lie on (IkSolution's knee_up and reach_over). A leg moving
+  /// continuously keeps its branch unless it passes a singularity (fully stretched, or the ankle
+  /// on the yaw axis): a swing lands on the branch it lifted off with.
+  bool kneeUp(const Eigen::Vector3d& q) const;
+  bool reachesOver(const Eigen::Vector3d& q) const;
+  bool sameBranch(const Eigen::Vector3d& q, const IkSolution& s) const;
+  /// inverse() restricted to the branch of q_branch: its q is that branch's solution (kOk within
+  /// the joint limits, kOutOfLimits beyond them; kUnreachable where the branch has none).
+  IkResult inverseOnBranch(const Eigen::Vector3d& p_base_ankle,
+                           const Eigen::Vector3d& q_branch) const;
 
   bool withinLimits(const Eigen::Vector3d& q) const;
   /// Within the limits shrunk by joint_limit_margin_rad: what the planner plans with.
