@@ -1,5 +1,7 @@
 #include "ferroclimb/core/robot_model.h"
 
+#include <algorithm>
+
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -187,6 +189,11 @@ RobotModel RobotModel::load(const std::string& path) {
     }
   }
   return model;
+}
+
+double RobotModel::stanceFrictionCoefficient() const {
+  return std::min(magnet_.friction_coefficient(),
+                  magnet_.pad_radius_m / leg_geometry_.foot_length_m);
 }
 
 double RobotModel::totalMass_kg() const {

@@ -48,7 +48,7 @@ StaticStabilityChecker::StaticStabilityChecker(const RobotModel& robot,
     : robot_(&robot),
       config_(config),
       mu_(config.friction_coefficient >= 0.0 ? config.friction_coefficient
-                                             : robot.magnet().friction_coefficient()) {}
+                                             : robot.stanceFrictionCoefficient()) {}
 
 double StaticStabilityChecker::capacity_N(double quality) const {
   return robot_->magnet().normal_hold_N * std::clamp(quality, 0.0, 1.0) / config_.safety_factor;

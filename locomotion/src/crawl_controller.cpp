@@ -340,7 +340,8 @@ struct CrawlController::Impl {
       c.active = true;
       c.n_world = ps.feet[i].n_world.normalized();
       c.p_world = stance_face[i];
-      c.friction_coefficient = robot.magnet().friction_coefficient();
+      // The MPC's cones: a release this check allows must leave the MPC forces it may use.
+      c.friction_coefficient = robot.stanceFrictionCoefficient();
       // The cone takes what the magnet holds; the pull limit keeps the safety factor.
       const double allowed = leg == without ? 0.0 : allowedAdhesion(leg, t, ps.feet[i].quality);
       c.adhesion_N = allowed * config.adhesion_safety_factor;

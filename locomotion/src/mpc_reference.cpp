@@ -27,7 +27,7 @@ MpcStance nominalStance(const RobotModel& robot, const Eigen::Vector3d& p_world_
   const auto feet = robot.nominalFeet_base();
   for (int i = 0; i < kNumLegs; ++i) s.p_world_foot[i] = s.p_world_base + R * feet[i];
   s.adhesion_N = adhesion_N;
-  s.friction_coefficient = robot.magnet().friction_coefficient();
+  s.friction_coefficient = robot.stanceFrictionCoefficient();
   return s;
 }
 

@@ -173,8 +173,9 @@ void MpcTracker::fillKnots(const MpcTrackerInput& in, double t0_s) {
       // A pad on the passive ankle tips over an edge once the shear at the ankle, foot_length
       // above the face, moves the centre of pressure off the pad: |f_t| L > r (f_n + F_mag). With
       // r / L = 0.5 below μ = 0.57 that binds first; freshly landed feet without adhesion, loaded
-      // to the friction cone, rolled onto an edge and peeled off the wall.
-      lr.friction_coefficient = std::min(mp.friction_coefficient(), mp.pad_radius_m / foot_length);
+      // to the friction cone, rolled onto an edge and peeled off the wall. The planner and the
+      // release check use the same coefficient (RobotModel::stanceFrictionCoefficient).
+      lr.friction_coefficient = robot_.stanceFrictionCoefficient();
       // Adhesion the magnet will have then, by the commands sent and planned.
       double adhesion = 0.0;
       if (held_now) {

@@ -113,7 +113,12 @@ TEST(StaticStability, AWallStanceIsHeldByFrictionOfTheMagnetsPreload) {
   const auto r = checker.evaluate(s.T_world_base, s.q, s.feet, kAllFour, kGravity);
   ASSERT_TRUE(r.feasible);
   const double W = model.totalMass_kg() * kG;
-  const double mu = model.magnet().friction_coefficient();
+  // The pad tips over its edge (r / L = 0.5) before it slides (0.57): the lower of the two.
+  const double mu = model.stanceFrictionCoefficient();
+  EXPECT_NEAR(mu, std::min(model.magnet().friction_coefficient(),
+                           model.magnet().pad_radius_m / model.legGeometry().foot_length_m),
+              1e-12);
+  EXPECT_LT(mu, model.magnet().friction_coefficient());
   EXPECT_NEAR(r.margin_N, 140.0 - W / (4 * mu * std::cos(kPi / 8)), 1e-4);
   // Upper feet (front legs, body x = up) are pulled off by the tipping moment, lower ones pushed.
   EXPECT_LT(r.f_world[index(Leg::kLF)].dot(s.feet[0].n_world), 0.0);

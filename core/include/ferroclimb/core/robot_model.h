@@ -84,6 +84,14 @@ class RobotModel {
   const AdhesionModel& adhesion() const { return adhesion_; }
   const ActuatorParams& actuator() const { return actuator_; }
 
+  /// The shear a standing pad takes per newton pressing it (its magnet's pull included): the
+  /// magnet's lateral / normal hold, or less where the pad tips over its edge first — the shear
+  /// at the passive ankle, foot_length_m above the face, moves the centre of pressure off the pad
+  /// once |f_t| L > r (f_n + F_mag). One number for the planner's statics, the controller's
+  /// release check and the MPC's cones (the simulator's contacts use the magnet's friction and
+  /// tip the pad by themselves).
+  double stanceFrictionCoefficient() const;
+
   double totalMass_kg() const;
   double bodyMass_kg() const { return body_mass_kg_; }
   const Eigen::Vector3d& bodySize_m() const { return body_size_m_; }

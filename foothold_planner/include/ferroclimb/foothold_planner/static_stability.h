@@ -34,7 +34,8 @@ struct StaticStabilityConfig {
   double safety_factor = 2.0;  ///< on the magnets' normal hold
   double payload_kg = 0.0;
   Eigen::Vector3d payload_com_base = Eigen::Vector3d::Zero();
-  /// Friction coefficient of the foot's ring; negative: the magnet's lateral/normal hold ratio.
+  /// Friction coefficient of the foot's ring; negative: RobotModel::stanceFrictionCoefficient()
+  /// (the magnet's lateral/normal hold, or the pad's tipping limit r / L where that is lower).
   double friction_coefficient = -1.0;
   /// Fraction of each joint's peak torque the static stance may use.
   double torque_limit_fraction = 1.0;
