@@ -178,9 +178,6 @@ struct CrawlController::Impl {
     }
     telemetry.stance_foot_drift_m = worst;
     if (worst <= config.slip_threshold_m || holding) return;
-    for (Leg leg : kAllLegs) {
-      if (stance[index(leg)] && !magnets[index(leg)].on) commandMagnet(leg, true, t);
-    }
     enterHold(HoldReason::kFootSlip, m);
   }
   Eigen::Vector3d body_error_integral_p = Eigen::Vector3d::Zero();
@@ -360,6 +357,11 @@ struct CrawlController::Impl {
 
   void enterHold(HoldReason reason, const RobotMeasurement& m) {
     if (holding) return;
+    // A magnet being released under a foot that still stands is switched on again: the hold
+    // keeps every standing foot on (its pulses count from now).
+    for (Leg leg : kAllLegs) {
+      if (stance[index(leg)] && !magnets[index(leg)].on) commandMagnet(leg, true, m.time_s);
+    }
     holding = true;
     telemetry.mode = ControllerMode::kHolding;
     telemetry.hold_reason = reason;
@@ -860,6 +862,10 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
 void CrawlController::hold(HoldReason reason) {
   Impl& d = *impl_;
   if (d.holding) return;
+  for (Leg leg : kAllLegs) {  // as enterHold(): every standing foot's magnet on
+    if (d.stance[index(leg)] && !d.magnets[index(leg)].on)
+      d.commandMagnet(leg, true, d.telemetry.time_s);
+  }
   d.holding = true;
   d.telemetry.mode = ControllerMode::kHolding;
   d.telemetry.hold_reason = reason;

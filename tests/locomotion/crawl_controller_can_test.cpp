@@ -1,7 +1,8 @@
 // The crawl controller on the CAN backend: the same CrawlController that drives the simulation
 // drives virtual joint motors and EPM drivers over an in-process CAN bus through
 // CanHardwareInterface. Its set-points reach the motors; a lost frame puts it in the safe hold
-// (joints held where they are, no magnet command sent), and the EPMs that hold stay on.
+// (joints held where they are, no magnet command sent), and the EPMs that hold stay on; a hold
+// while a standing foot's magnet is being released switches it back on.
 
 #include <gtest/gtest.h>
 
@@ -137,6 +138,32 @@ TEST_F(CrawlControllerOnCan, ALostFramePutsTheRobotInTheSafeHold) {
       EXPECT_EQ(measurement_.magnets[index(leg)].state, MagnetState::kOn) << toString(leg);
     }
   }
+}
+
+TEST_F(CrawlControllerOnCan, AHoldSwitchesAMagnetBeingReleasedBackOn) {
+  // The first leg's magnet is released 0.35 s ahead of its lift-off; a fault while it switches
+  // off (the foot still stands) must not leave it off: the hold switches it on again.
+  start();
+  const Leg first = plan_.steps.front().leg;
+  bool releasing = false;
+  for (int i = 0; i < 2000 && !releasing; ++i) {
+    ASSERT_TRUE(tick().ok()) << hw_.faultMessage();
+    releasing = last_command_.magnets[index(first)] == MagnetCommand::kOff;
+  }
+  ASSERT_TRUE(releasing) << "the first leg's magnet was never released";
+  for (int i = 0; i < 10; ++i) tick();
+  ASSERT_EQ(controller_->telemetry().stance[index(first)], true) << "lifted already";
+  controller_->hold(HoldReason::kHardwareFault);
+  tick();
+  EXPECT_EQ(last_command_.magnets[index(first)], MagnetCommand::kOn);
+  for (Leg leg : kAllLegs) {
+    if (leg != first) EXPECT_EQ(last_command_.magnets[index(leg)], MagnetCommand::kKeep);
+  }
+  for (int i = 0; i < 750; ++i) tick();  // 1.5 s: its pulses and a status report
+  for (Leg leg : kAllLegs) {
+    EXPECT_EQ(measurement_.magnets[index(leg)].state, MagnetState::kOn) << toString(leg);
+  }
+  EXPECT_EQ(controller_->telemetry().mode, ControllerMode::kHolding);
 }
 
 }  // namespace

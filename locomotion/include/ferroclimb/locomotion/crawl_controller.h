@@ -10,7 +10,8 @@
 // Safety. A magnet is commanded off only when checkSupport() says the remaining feet hold the
 // robot with the adhesion safety factor; otherwise the lift-off waits. Faults — a hardware fault,
 // repeated solver failures, a missed touchdown, a magnet that does not switch — put the robot in
-// a safe hold: joints hold their measured positions, magnets keep their state.
+// a safe hold: joints hold their measured positions, every standing foot's magnet is on (one
+// being released is switched on again), a foot in the air keeps its magnet's state.
 
 #include <Eigen/Geometry>
 #include <array>
