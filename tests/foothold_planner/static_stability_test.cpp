@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -115,8 +116,9 @@ TEST(StaticStability, AWallStanceIsHeldByFrictionOfTheMagnetsPreload) {
   const double W = model.totalMass_kg() * kG;
   // The pad tips over its edge (r / L = 0.5) before it slides (0.57): the lower of the two.
   const double mu = model.stanceFrictionCoefficient();
-  EXPECT_NEAR(mu, std::min(model.magnet().friction_coefficient(),
-                           model.magnet().pad_radius_m / model.legGeometry().foot_length_m),
+  EXPECT_NEAR(mu,
+              std::min(model.magnet().friction_coefficient(),
+                       model.magnet().pad_radius_m / model.legGeometry().foot_length_m),
               1e-12);
   EXPECT_LT(mu, model.magnet().friction_coefficient());
   EXPECT_NEAR(r.margin_N, 140.0 - W / (4 * mu * std::cos(kPi / 8)), 1e-4);
