@@ -1,7 +1,6 @@
 #include "ferroclimb/core/robot_model.h"
 
 #include <algorithm>
-
 #include <cmath>
 #include <filesystem>
 #include <sstream>

@@ -355,21 +355,27 @@ struct CrawlController::Impl {
     return plan.stances[p.step];
   }
 
-  void enterHold(HoldReason reason, const RobotMeasurement& m) {
+  /// The safe hold: the joints held at `q`, every standing foot's magnet on (one being released
+  /// under a foot that still stands is switched on again; its pulses count from t).
+  void holdAt(HoldReason reason, const std::array<Eigen::Vector3d, kNumLegs>& q, double t) {
     if (holding) return;
-    // A magnet being released under a foot that still stands is switched on again: the hold
-    // keeps every standing foot on (its pulses count from now).
     for (Leg leg : kAllLegs) {
-      if (stance[index(leg)] && !magnets[index(leg)].on) commandMagnet(leg, true, m.time_s);
+      if (stance[index(leg)] && !magnets[index(leg)].on) commandMagnet(leg, true, t);
     }
     holding = true;
     telemetry.mode = ControllerMode::kHolding;
     telemetry.hold_reason = reason;
+    q_hold = q;
+  }
+  /// A fault: held where the joints are measured.
+  void enterHold(HoldReason reason, const RobotMeasurement& m) {
+    std::array<Eigen::Vector3d, kNumLegs> q;
     for (Leg leg : kAllLegs) {
       for (int j = 0; j < kJointsPerLeg; ++j) {
-        q_hold[index(leg)][j] = m.joints[jointIndex(leg, j)].position_rad;
+        q[index(leg)][j] = m.joints[jointIndex(leg, j)].position_rad;
       }
     }
+    holdAt(reason, q, m.time_s);
   }
 
   /// The force the foot of `leg` exerts on what it touches, world frame, from the measured joint
@@ -861,15 +867,7 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
 
 void CrawlController::hold(HoldReason reason) {
   Impl& d = *impl_;
-  if (d.holding) return;
-  for (Leg leg : kAllLegs) {  // as enterHold(): every standing foot's magnet on
-    if (d.stance[index(leg)] && !d.magnets[index(leg)].on)
-      d.commandMagnet(leg, true, d.telemetry.time_s);
-  }
-  d.holding = true;
-  d.telemetry.mode = ControllerMode::kHolding;
-  d.telemetry.hold_reason = reason;
-  d.q_hold = d.telemetry.estimate.q_legs;
+  d.holdAt(reason, d.telemetry.estimate.q_legs, d.telemetry.time_s);
 }
 
 const GaitSchedule& CrawlController::schedule() const { return impl_->schedule; }

@@ -142,28 +142,46 @@ TEST_F(CrawlControllerOnCan, ALostFramePutsTheRobotInTheSafeHold) {
 
 TEST_F(CrawlControllerOnCan, AHoldSwitchesAMagnetBeingReleasedBackOn) {
   // The first leg's magnet is released 0.35 s ahead of its lift-off; a fault while it switches
-  // off (the foot still stands) must not leave it off: the hold switches it on again.
-  start();
-  const Leg first = plan_.steps.front().leg;
-  bool releasing = false;
-  for (int i = 0; i < 2000 && !releasing; ++i) {
-    ASSERT_TRUE(tick().ok()) << hw_.faultMessage();
-    releasing = last_command_.magnets[index(first)] == MagnetCommand::kOff;
+  // off (the foot still stands) must not leave it off: the hold switches it on again. Both ways
+  // into the hold: a lost frame (a fault the controller sees) and the operator's stop.
+  for (const bool operator_stop : {false, true}) {
+    SCOPED_TRACE(operator_stop ? "operator stop" : "lost frame");
+    controller_ = std::make_unique<CrawlController>(testing::referenceRobot(), plan_, config_,
+                                                    Eigen::Vector3d(0, 0, -9.81));
+    bus_.bus.setFaults(CanFaultInjection{});
+    start();
+    const Leg first = plan_.steps.front().leg;
+    bool releasing = false;
+    for (int i = 0; i < 2000 && !releasing; ++i) {
+      ASSERT_TRUE(tick().ok()) << hw_.faultMessage();
+      releasing = last_command_.magnets[index(first)] == MagnetCommand::kOff;
+    }
+    ASSERT_TRUE(releasing) << "the first leg's magnet was never released";
+    for (int i = 0; i < 10; ++i) tick();
+    ASSERT_TRUE(controller_->telemetry().stance[index(first)]) << "lifted already";
+    if (operator_stop) {
+      controller_->hold(HoldReason::kHardwareFault);
+      tick();
+    } else {
+      CanFaultInjection faults;
+      faults.match_all = false;
+      faults.filter = CanFilter{joint_protocol::kStateBaseId + 7, 0x7FF, false};
+      faults.drop_first = 1;
+      bus_.bus.setFaults(faults);
+      bool faulted = false;
+      for (int i = 0; i < 20 && !faulted; ++i) faulted = !tick().ok();
+      ASSERT_TRUE(faulted) << "the dropped frame was not reported";
+    }
+    EXPECT_EQ(controller_->telemetry().mode, ControllerMode::kHolding);
+    EXPECT_EQ(last_command_.magnets[index(first)], MagnetCommand::kOn);
+    for (Leg leg : kAllLegs) {
+      if (leg != first) EXPECT_EQ(last_command_.magnets[index(leg)], MagnetCommand::kKeep);
+    }
+    for (int i = 0; i < 750; ++i) tick();  // 1.5 s: its pulses and a status report
+    for (Leg leg : kAllLegs) {
+      EXPECT_EQ(measurement_.magnets[index(leg)].state, MagnetState::kOn) << toString(leg);
+    }
   }
-  ASSERT_TRUE(releasing) << "the first leg's magnet was never released";
-  for (int i = 0; i < 10; ++i) tick();
-  ASSERT_EQ(controller_->telemetry().stance[index(first)], true) << "lifted already";
-  controller_->hold(HoldReason::kHardwareFault);
-  tick();
-  EXPECT_EQ(last_command_.magnets[index(first)], MagnetCommand::kOn);
-  for (Leg leg : kAllLegs) {
-    if (leg != first) EXPECT_EQ(last_command_.magnets[index(leg)], MagnetCommand::kKeep);
-  }
-  for (int i = 0; i < 750; ++i) tick();  // 1.5 s: its pulses and a status report
-  for (Leg leg : kAllLegs) {
-    EXPECT_EQ(measurement_.magnets[index(leg)].state, MagnetState::kOn) << toString(leg);
-  }
-  EXPECT_EQ(controller_->telemetry().mode, ControllerMode::kHolding);
 }
 
 }  // namespace
