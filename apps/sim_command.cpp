@@ -81,6 +81,7 @@ nlohmann::json reportJson(const SimRunResult& r, const std::string& scene_file) 
            ? 0.0
            : std::accumulate(iterations.begin(), iterations.end(), 0.0) / iterations.size()},
       {"failures", r.mpc_failures},
+      {"restarts", r.mpc_restarts},
       {"latency_mode", toString(r.mpc_latency)},
       {"latency_ms", r.mpc_latency == SimLatency::kFixed ? r.mpc_fixed_latency_ms
                                                          : r.mpcLatencyPercentile_ms(0.5)},

@@ -246,6 +246,7 @@ struct Walk {
   int mpc_solves = 0;
   int mpc_late_solves = 0;
   int mpc_failures = 0;
+  int mpc_restarts = 0;
   double mpc_median_solve_ms = kNaN;
   double mpc_p99_solve_ms = kNaN;
   double sim_time_s = 0.0;
@@ -315,6 +316,7 @@ Walk walkPlan(const Scene& scene, const RobotModel& robot, const FootholdPlan& p
   w.mpc_solves = static_cast<int>(r.mpc_solve_ms.size());
   w.mpc_late_solves = r.mpc_late_solves;
   w.mpc_failures = r.mpc_failures;
+  w.mpc_restarts = r.mpc_restarts;
   if (!r.mpc_solve_ms.empty()) {
     w.mpc_median_solve_ms = r.mpcSolvePercentile_ms(0.5);
     w.mpc_p99_solve_ms = r.mpcSolvePercentile_ms(0.99);
@@ -415,6 +417,7 @@ nlohmann::json walkJson(const Walk& w) {
   j["mpc"] = {{"solves", w.mpc_solves},
               {"late_solves", w.mpc_late_solves},
               {"failures", w.mpc_failures},
+              {"restarts", w.mpc_restarts},
               {"median_solve_ms", number(w.mpc_median_solve_ms)},
               {"p99_solve_ms", number(w.mpc_p99_solve_ms)}};
   j["sim_time_s"] = w.sim_time_s;

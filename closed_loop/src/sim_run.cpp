@@ -208,6 +208,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
       result.mpc_latency_ms.push_back(tel.mpc_latency_ms);
       result.mpc_iterations.push_back(tel.mpc_iterations);
       if (tel.mpc_compute_ms > result.mpc_time_limit_ms) ++result.mpc_compute_over_limit;
+      if (tel.mpc_restarted) ++result.mpc_restarts;
     }
     if (tel.mpc_result_this_tick) {
       if (tel.mpc_failed) ++result.mpc_failures;

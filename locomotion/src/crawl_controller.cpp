@@ -722,6 +722,7 @@ struct CrawlController::Impl {
     telemetry.mpc_compute_ms = out.compute_ms;
     telemetry.mpc_latency_ms = out.latency_ms;
     telemetry.mpc_iterations = out.iterations;
+    telemetry.mpc_restarted = out.restarted;
     telemetry.mpc_result_this_tick = out.result_this_tick;
     telemetry.mpc_failed = out.failed;
     telemetry.mpc_late = out.late;
@@ -804,6 +805,7 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
   tel.time_s = t;
   tel.hardware_fault = status.fault;
   tel.mpc_solved_this_tick = false;
+  tel.mpc_restarted = false;
   tel.mpc_result_this_tick = false;
   tel.mpc_failed = false;
   tel.mpc_late = false;

@@ -201,6 +201,8 @@ class Mpc::Impl {
     u_prev_ = u_;
     x_shift_ = x_;
     u_shift_ = u_;
+    x_cold_ = x_;
+    u_cold_ = u_;
     solution_.predicted.resize(n_ + 1);
     const bool analytic = config_.backend == MpcBackend::kStructuredAnalytic ||
                           config_.backend == MpcBackend::kCeresTunedAnalytic;
@@ -249,6 +251,8 @@ class Mpc::Impl {
       x_ = have_previous_ ? x_shift_ : x_;
       u_ = have_previous_ ? u_shift_ : u_;
       x_[0] = packState(x0);
+      solution_.restarted = false;
+      if (have_previous_ && config_.restart_from_reference) restartIfBetter(reference, x0);
       fresh = runSolver(start);
       iterate_finite = fresh;
     }
@@ -503,7 +507,13 @@ class Mpc::Impl {
     k.cone_margin_N = b.force_margin_N;
   }
 
-  void coldStart(const std::vector<MpcKnot>& reference) {
+  void coldStart(const std::vector<MpcKnot>& reference) { coldStart(reference, &x_, &u_); }
+
+  // The reference as an iterate: states on it, forces spreading the weight over the stances.
+  void coldStart(const std::vector<MpcKnot>& reference, std::vector<StateVector>* x_out,
+                 std::vector<InputVector>* u_out) const {
+    std::vector<StateVector>& x = *x_out;
+    std::vector<InputVector>& u = *u_out;
     for (int k = 0; k <= n_; ++k) {
       MpcState s;
       s.p_world_base = reference[k].p_world_base;
@@ -511,11 +521,28 @@ class Mpc::Impl {
       s.v_world_base = reference[k].v_world_base;
       s.w_base = reference[k].w_base;
       s.q_joints = reference[k].q_joints;
-      x_[k] = packState(s);
+      x[k] = packState(s);
       if (k < n_) {
-        u_[k].setZero();
-        for (int i = 0; i < kNumLegs; ++i) u_[k].segment<3>(kUF + 3 * i) = knots_[k].legs[i].f_ref;
+        u[k].setZero();
+        for (int i = 0; i < kNumLegs; ++i) u[k].segment<3>(kUF + 3 * i) = knots_[k].legs[i].f_ref;
       }
+    }
+  }
+
+  // Real-time iteration takes two Gauss-Newton steps per tick from the shifted previous solution.
+  // When that warm start has been carried into a poor region (a touchdown earlier or later than
+  // the schedule, a measured state far from the prediction), its steps stay there: the solves
+  // grow chaotic forces along the horizon and fail in a row. The reference itself, started from
+  // the measured state, is then the better iterate; whichever costs less is iterated on.
+  void restartIfBetter(const std::vector<MpcKnot>& reference, const MpcState& x0) {
+    const double warm = structured_->cost(x_, u_);
+    coldStart(reference, &x_cold_, &u_cold_);
+    x_cold_[0] = packState(x0);
+    const double cold = structured_->cost(x_cold_, u_cold_);
+    if (cold < warm) {
+      x_ = x_cold_;
+      u_ = u_cold_;
+      solution_.restarted = true;
     }
   }
 
@@ -702,8 +729,8 @@ class Mpc::Impl {
   int n_ = 0;
   ModelParams model_;
   std::vector<KnotData> knots_;
-  std::vector<StateVector> x_, x_prev_, x_shift_;
-  std::vector<InputVector> u_, u_prev_, u_shift_;
+  std::vector<StateVector> x_, x_prev_, x_shift_, x_cold_;
+  std::vector<InputVector> u_, u_prev_, u_shift_, u_cold_;
   bool have_previous_ = false;
   bool last_converged_ = false;
   bool reference_mismatch_ = false;

@@ -334,6 +334,7 @@ void MpcTracker::startSolve(const MpcTrackerInput& in) {
   out_.compute_ms = 1e3 * compute_s;
   out_.latency_ms = 1e3 * latency_s;
   out_.iterations = sol.iterations;
+  out_.restarted = sol.restarted;
 
   Solution& p = pending_;
   p.start_s = t0;

@@ -52,12 +52,13 @@ struct MpcTrackerInput {
 struct MpcTrackerOutput {
   bool have_solution = false;  ///< set-points below are valid
   /// A solve started this tick: its wall-clock and CPU time, the latency its result is applied
-  /// after, its iterations.
+  /// after, its iterations, and whether it iterated from the reference (MpcSolution::restarted).
   bool solved_this_tick = false;
   double solve_ms = 0.0;
   double compute_ms = 0.0;
   double latency_ms = 0.0;
   int iterations = 0;
+  bool restarted = false;
   /// A solve's result came due this tick; failed: it fell back to the previous solution (a failed
   /// solve, or late: its latency over the time guard).
   bool result_this_tick = false;

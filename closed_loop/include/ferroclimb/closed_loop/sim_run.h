@@ -123,6 +123,9 @@ struct SimRunResult {
   double mpc_time_limit_ms = 0.0;     ///< the time guard
   int mpc_failures = 0;     ///< solves that fell back to the previous solution (late ones included)
   int mpc_late_solves = 0;  ///< solves dropped by the time guard (their latency was over it)
+  /// Solves that iterated from the reference because the previous solution cost more there
+  /// (MpcConfig::restart_from_reference).
+  int mpc_restarts = 0;
   /// Solves whose CPU time was over the time guard: late with `--latency measured` (with a fixed
   /// latency they were not, but the machine would not have kept up with them).
   int mpc_compute_over_limit = 0;

@@ -160,12 +160,14 @@ struct ControllerTelemetry {
   /// Contact forces the controller asked for (MPC), world frame; zero for the IK baseline.
   std::array<Eigen::Vector3d, kNumLegs> f_world_planned{};
   /// A solve started this tick: its wall-clock time, its thread's CPU time (knots and solve), the
-  /// latency after which its result is applied (0 in real time) and its iterations.
+  /// latency after which its result is applied (0 in real time), its iterations, and whether it
+  /// iterated from the reference instead of the previous solution (MpcSolution::restarted).
   bool mpc_solved_this_tick = false;
   double mpc_solve_ms = 0.0;
   double mpc_compute_ms = 0.0;
   double mpc_latency_ms = 0.0;
   int mpc_iterations = 0;
+  bool mpc_restarted = false;
   /// A solve's result came due this tick (in real time: the solve of this tick). Failed: it fell
   /// back to the previous solution (a failed solve, or a late one); late: over mpc_time_limit_s.
   bool mpc_result_this_tick = false;

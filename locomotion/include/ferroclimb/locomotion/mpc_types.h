@@ -92,6 +92,9 @@ struct MpcConfig {
   /// a far part of the horizon that one real-time iteration has not yet made consistent (a
   /// demanding lift-off a second ahead) is improved by the ticks to come.
   double defect_check_horizon_s = 0.2;
+  /// Each solve iterates from the cheaper of the shifted previous solution and the reference
+  /// (both from the measured state); MpcSolution::restarted says when it was the reference.
+  bool restart_from_reference = true;
   MpcWeights weights;
   MpcBarriers barriers;
   MpcBackend backend = MpcBackend::kStructuredAnalytic;
@@ -179,6 +182,9 @@ struct MpcSolution {
   double cost = 0.0;          ///< after the solve (of the returned trajectory)
   double initial_cost = 0.0;  ///< of the warm start
   int iterations = 0;
+  /// The solve iterated from the reference, not from the previous solution, which cost more
+  /// (MpcConfig::restart_from_reference).
+  bool restarted = false;
   MpcViolation violation;
 };
 
