@@ -291,6 +291,33 @@ TEST(Mpc, UnreachableFootholdIsAFailedSolve) {
   EXPECT_TRUE(isFresh(mpc.solve(run.state, good).status));
 }
 
+// A warm start carried away from the problem (here: the whole stance moved 8 cm, as a re-planned
+// or re-anchored stance does) costs more than the reference itself; the solve then iterates from
+// the reference. While the robot follows its solutions, the warm start stays the better one.
+TEST(Mpc, APoorWarmStartRestartsFromTheReference) {
+  const RobotModel robot = loadRobot();
+  const MpcStance stance = stanceOn(robot, Surface::kWall);
+  MpcStance moved = stance;
+  for (Eigen::Vector3d& p : moved.p_world_foot) p += Eigen::Vector3d(0, 0.08, 0);
+  moved.p_world_base += Eigen::Vector3d(0, 0.08, 0);
+  double initial_cost[2] = {0.0, 0.0}, cost[2] = {0.0, 0.0};
+  for (const bool restart : {true, false}) {
+    MpcConfig config = testConfig();
+    config.restart_from_reference = restart;
+    Mpc mpc(robot, config);
+    const TickRun run = runTicks(mpc, robot, stance, 5);
+    EXPECT_FALSE(run.last.restarted);
+    const std::vector<MpcKnot> ref = stanceReference(robot, moved, mpc.knotTimes_s(), 0.05);
+    const MpcSolution& sol = mpc.solve(referenceState(ref[0]), ref);
+    EXPECT_EQ(sol.restarted, restart);
+    ASSERT_TRUE(isFresh(sol.status));
+    initial_cost[restart ? 0 : 1] = sol.initial_cost;
+    cost[restart ? 0 : 1] = sol.cost;
+  }
+  EXPECT_LT(initial_cost[0], 0.5 * initial_cost[1]);
+  EXPECT_LE(cost[0], cost[1] * (1.0 + 1e-6));
+}
+
 TEST(Mpc, PayloadAddsItsWeightToTheContactForces) {
   const RobotModel robot = loadRobot();
   for (Surface s : {Surface::kGround, Surface::kWall, Surface::kCeiling}) {
