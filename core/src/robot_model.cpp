@@ -190,6 +190,11 @@ RobotModel RobotModel::load(const std::string& path) {
   return model;
 }
 
+double RobotModel::padReach_m() const {
+  const double l = leg_geometry_.foot_length_m, r = magnet_.pad_radius_m;
+  return std::sqrt(l * l + 2.0 * r * r);
+}
+
 double RobotModel::stanceFrictionCoefficient() const {
   return std::min(magnet_.friction_coefficient(),
                   magnet_.pad_radius_m / leg_geometry_.foot_length_m);

@@ -503,7 +503,7 @@ class CrawlSearch {
       const Eigen::Vector3d& p = f.p_world;
       if (nearTaken(p)) continue;
       ++out_.stats.candidates_checked;
-      if (!world_.legFree(T, leg, c.q)) {
+      if (!world_.legFree(T, leg, c.q) || !world_.padRoom(f)) {
         reject(leg, step, p, RejectReason::kCollision);
         ++failed[static_cast<int>(RejectReason::kCollision)];
         continue;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -138,6 +139,31 @@ class Checker {
       for (int k = 0; k <= n; ++k) {
         const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / n);
         if (mesh_.inside(p) || mesh_.distance(p) < c.radius_m) return false;
+      }
+    }
+    return true;
+  }
+
+  // Room for the pad of a foot standing on `f` in any orientation on its passive ankle: no point
+  // of the structure more than RobotModel::kPadRoomFloor_m above f's plane within
+  // RobotModel::padReach_m() of the ankle (the planner's MapWorld::padRoom, against the scene
+  // itself). The ball is sampled every centimetre; the structure's point nearest each sample is
+  // tested (exact points, so nothing is rejected that is not in the way).
+  bool padRoom(const Foothold& f) const {
+    const Eigen::Vector3d n = f.n_world.normalized();
+    const Eigen::Vector3d ankle = f.p_world + robot_.legGeometry().foot_length_m * n;
+    const double reach = robot_.padReach_m(), step = 0.01;
+    const int k = static_cast<int>(std::ceil(reach / step));
+    auto in_the_way = [&](const Eigen::Vector3d& p) {
+      return (p - ankle).norm() < reach && n.dot(p - f.p_world) > RobotModel::kPadRoomFloor_m;
+    };
+    for (int x = -k; x <= k; ++x) {
+      for (int y = -k; y <= k; ++y) {
+        for (int z = -k; z <= k; ++z) {
+          const Eigen::Vector3d q = ankle + step * Eigen::Vector3d(x, y, z);
+          if (!in_the_way(q)) continue;
+          if (mesh_.inside(q) || in_the_way(mesh_.closestPoint(q).point_world)) return false;
+        }
       }
     }
     return true;
@@ -291,6 +317,13 @@ class Checker {
               "foot " + toString(s.leg) + " cannot stand on " + fmt(s.to.p_world) + ": " + why);
       }
       return std::nullopt;
+    }
+    if (!padRoom(s.to)) {
+      char reach[32];
+      std::snprintf(reach, sizeof reach, "%.1f", robot_.padReach_m() * 100.0);
+      issue(step, "foot " + toString(s.leg) + " on " + fmt(s.to.p_world) +
+                      ": the structure comes within its pad's reach (" + reach +
+                      " cm of the ankle: a pad swinging on the passive ankle would touch it)");
     }
     const PadLanding touchdown = padLanding(kin, s.T_world_base, s.to.p_world, s.to.n_world,
                                             robot_.magnet().pad_radius_m, *q);

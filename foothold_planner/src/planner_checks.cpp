@@ -69,6 +69,29 @@ bool MapWorld::legFree(const Eigen::Isometry3d& T, Leg leg, const Eigen::Vector3
   return true;
 }
 
+bool MapWorld::padRoom(const Foothold& f) const {
+  const Eigen::Vector3d n = f.n_world.normalized();
+  const Eigen::Vector3d ankle = f.p_world + robot_.legGeometry().foot_length_m * n;
+  const double reach = robot_.padReach_m(), r2 = reach * reach;
+  const Eigen::Vector3d r = Eigen::Vector3d::Constant(reach);
+  const Eigen::Vector3i lo = cellOf(ankle - r), hi = cellOf(ankle + r);
+  for (int x = lo.x(); x <= hi.x(); ++x) {
+    for (int y = lo.y(); y <= hi.y(); ++y) {
+      for (int z = lo.z(); z <= hi.z(); ++z) {
+        const auto it = surface_points_.find(Eigen::Vector3i(x, y, z));
+        if (it == surface_points_.end()) continue;
+        for (const Eigen::Vector3d& p : it->second) {
+          if ((p - ankle).squaredNorm() < r2 &&
+              n.dot(p - f.p_world) > RobotModel::kPadRoomFloor_m) {
+            return false;
+          }
+        }
+      }
+    }
+  }
+  return true;
+}
+
 bool MapWorld::pointsClear(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                            double radius_m) const {
   const Eigen::Vector3d ab = b - a;

@@ -49,6 +49,10 @@ class MapWorld {
                               const Eigen::Vector3d* lift_off_q = nullptr) const;
   /// Leg segments (hip pitch - knee - ankle) at joint angles q free in the map.
   bool legFree(const Eigen::Isometry3d& T_world_base, Leg leg, const Eigen::Vector3d& q) const;
+  /// Room for the pad of a foot standing on `f` in any orientation on its ankle: no surface point
+  /// more than RobotModel::kPadRoomFloor_m above f's plane within RobotModel::padReach_m() of the
+  /// ankle.
+  bool padRoom(const Foothold& f) const;
   /// IK and tilt only (no collision): for looking ahead along the path.
   bool legReachable(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f) const;
   /// The top of a swing's lift off `f` (the ankle swing_clearance_m further along f's normal)

@@ -2,9 +2,8 @@
 // configuration (every budget counts work, so a plan does not depend on the load), walked by the
 // MPC in the MuJoCo simulation with the default latency to the goal; every pad that touched down
 // beyond its flip angle is rolled flat (core/pad_landing.h). Every stored case (four corner
-// families × seeds 1-3) that walks to the goal, 8 of the 12 (docs/LOCOMOTION.md): ground_to_wall
-// 1-3, wall_to_ceiling 1-2, ceiling_to_wall 3, wall_to_ground 2-3. Not yet: ceiling_to_wall 1-2
-// (a pad stands on its edge on the wall and rolls over, a tibia touches), wall_to_ceiling 3
+// families × seeds 1-3) that walks to the goal, 10 of the 12 (docs/LOCOMOTION.md): ground_to_wall
+// 1-3, wall_to_ceiling 1-2, ceiling_to_wall 1-3, wall_to_ground 2-3. Not yet: wall_to_ceiling 3
 // (foot_slip hold), wall_to_ground 1 (a release refused).
 
 #include <gtest/gtest.h>
@@ -89,7 +88,8 @@ INSTANTIATE_TEST_SUITE_P(
     Corners, CornerPlanSim,
     ::testing::Values(std::make_tuple("ground_to_wall", 1), std::make_tuple("ground_to_wall", 2),
                       std::make_tuple("ground_to_wall", 3), std::make_tuple("wall_to_ceiling", 1),
-                      std::make_tuple("wall_to_ceiling", 2), std::make_tuple("ceiling_to_wall", 3),
+                      std::make_tuple("wall_to_ceiling", 2), std::make_tuple("ceiling_to_wall", 1),
+                      std::make_tuple("ceiling_to_wall", 2), std::make_tuple("ceiling_to_wall", 3),
                       std::make_tuple("wall_to_ground", 2), std::make_tuple("wall_to_ground", 3)));
 
 }  // namespace

@@ -385,9 +385,14 @@ TEST(FootholdPlanner, LiftsASwingHigherToStepOverABar) {
   EXPECT_GE(lifted, 1);
   const PlanCheckReport check = checkPlan(mesh, robot(), result.plan, std::nullopt);
   EXPECT_TRUE(check.ok) << check.summary();
-  // At the plan's clearance alone the same plan's lifted swings go through the bar.
+  // The checker follows each step's own clearance: lifted only 1 cm, the swings that cross the
+  // 6 cm bar go through it. (At the plan's 5 cm they may pass the checker's exact mesh where the
+  // planner's 2 cm map cells did not: since footholds keep room for their pads, 7.3 cm, from the
+  // bar, seed 1's plan does.)
   FootholdPlan flat = result.plan;
-  for (PlanStep& s : flat.steps) s.swing_clearance_m = 0.0;
+  for (PlanStep& s : flat.steps) {
+    if (s.swing_clearance_m > 0.0) s.swing_clearance_m = 0.01;
+  }
   EXPECT_FALSE(checkPlan(mesh, robot(), flat, std::nullopt).ok);
 }
 
@@ -508,6 +513,58 @@ TEST(FootholdPlanner, EveryLegKeepsTheIkBranchItStartsOn) {
             << scene << " stance " << k << " " << toString(leg);
       }
     }
+  }
+}
+
+TEST(FootholdPlanner, LeavesEveryPadRoomToSwingNearAConcaveCorner) {
+  // The pad swings 10-35° on its passive ankle in the air, so a foothold needs room for it in
+  // any orientation: RobotModel::padReach_m() around the ankle free of the other surface. With
+  // seeds 1 and 2, ceiling_to_wall put a front foot on the ceiling 4.5 cm from the wall; its pad
+  // touched the wall first, stood on its edge and rolled over until the tibia hit (both walks
+  // fell). The ceiling is z = 2.4 over x < 0, the wall x = 0 below it.
+  const double reach = robot().padReach_m();
+  for (unsigned seed : {1u, 2u}) {
+    FootholdPlannerConfig config;
+    config.seed = seed;
+    const Outcome o = planAndCheck("ceiling_to_wall", "", config);
+    ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
+    EXPECT_TRUE(o.check.ok) << o.check.summary();
+    for (const PlanStep& step : o.result.plan.steps) {
+      const Eigen::Vector3d& p = step.to.p_world;
+      const bool on_ceiling = step.to.n_world.z() < -0.5;
+      const double room = on_ceiling ? -p.x() : 2.4 - p.z();
+      EXPECT_GE(room, reach - 1e-6)
+          << "seed " << seed << ": " << toString(step.leg) << " at " << p.transpose();
+    }
+    if (seed != 1) continue;
+    // The checker rejects a foothold without that room, saying why: the ceiling foothold nearest
+    // the wall moved to 4.5 cm from it (where seed 1 had put RF), until its leg steps again.
+    FootholdPlan moved = o.result.plan;
+    size_t k = 0;
+    for (size_t j = 0; j < moved.steps.size(); ++j) {
+      const Foothold& f = moved.steps[j].to;
+      if (f.n_world.z() < -0.5 &&
+          (moved.steps[k].to.n_world.z() > -0.5 || f.p_world.x() > moved.steps[k].to.p_world.x()))
+        k = j;
+    }
+    const Leg leg = moved.steps[k].leg;
+    moved.steps[k].to.p_world.x() = -0.045;
+    for (size_t j = k + 1; j < moved.stances.size(); ++j) {
+      moved.stances[j].feet[index(leg)].p_world = moved.steps[k].to.p_world;
+      if (j < moved.steps.size() && moved.steps[j].leg == leg) {
+        moved.steps[j].from.p_world = moved.steps[k].to.p_world;
+        break;
+      }
+    }
+    const PlanCheckReport r =
+        checkPlan(*world("ceiling_to_wall").mesh, robot(), moved, std::nullopt);
+    EXPECT_FALSE(r.ok);
+    bool said = false;
+    for (const auto& issue : r.issues) {
+      said = said || (issue.step == static_cast<int>(k) &&
+                      issue.what.find("pad's reach") != std::string::npos);
+    }
+    EXPECT_TRUE(said) << r.summary();
   }
 }
 

@@ -92,6 +92,17 @@ class RobotModel {
   /// tip the pad by themselves).
   double stanceFrictionCoefficient() const;
 
+  /// How far from its ankle centre a foot's pad reaches in any orientation on the passive ankle:
+  /// √(L² + 2r²), the corners of the square pad (half side r = magnet().pad_radius_m, the face
+  /// foot_length_m L from the ankle). In the air the ankle's springs let the pad swing 10-35° off
+  /// its tibia (docs/LOCOMOTION.md), so near another surface (the other face of a concave corner)
+  /// only this much room keeps the pad off it whatever its tilt at touchdown; with less, pads
+  /// touched the wall first, stood on their edge and rolled over until a tibia hit.
+  double padReach_m() const;
+  /// Structure less than this above a foothold's plane is the landing surface itself (its
+  /// unevenness, a map's 2 cm cells), not room taken from the pad (RobotModel::padReach_m).
+  static constexpr double kPadRoomFloor_m = 0.02;
+
   double totalMass_kg() const;
   double bodyMass_kg() const { return body_mass_kg_; }
   const Eigen::Vector3d& bodySize_m() const { return body_size_m_; }
