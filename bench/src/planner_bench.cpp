@@ -29,6 +29,7 @@
 #include "ferroclimb/foothold_planner/heuristic_planner.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
 #include "ferroclimb/mapping/surface_map.h"
+#include "variant_bench_options.h"
 
 namespace ferroclimb::bench {
 namespace {
@@ -36,11 +37,8 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-struct Options {
-  int variants = 50;
-  std::vector<std::string> families = sceneVariantFamilies();
-  std::uint64_t seed = 1;
-  double time_budget_s = 30.0;
+struct Options : VariantOptions {
+  Options() { families = sceneVariantFamilies(); }
   int max_transition_steps = FootholdPlannerConfig{}.max_transition_steps;
   std::string planner = "bitstar";
   std::string out;
@@ -51,16 +49,6 @@ struct Options {
 const char* const kUsage =
     "usage: ferroclimb bench planner [--variants N] [--families a,b] [--seed N] [--time-budget S] "
     "[--max-transition-steps N] [--planner NAME] [--out DIR] [--robot FILE] [--no-baseline]";
-
-double parseNumber(const std::string& flag, const std::string& text) {
-  try {
-    size_t used = 0;
-    const double v = std::stod(text, &used);
-    if (used == text.size() && std::isfinite(v)) return v;
-  } catch (const std::exception&) {
-  }
-  throw InputError("bench planner: " + flag + " needs a number, got '" + text + "'");
-}
 
 Options parseOptions(const std::vector<std::string>& args) {
   Options o;
@@ -74,31 +62,9 @@ Options parseOptions(const std::vector<std::string>& args) {
     if (!has_value)
       throw InputError("bench planner: unknown or incomplete argument '" + a + "'; " + kUsage);
     const std::string& value = args[++i];
-    if (a == "--variants") {
-      const double n = parseNumber(a, value);
-      if (n < 1 || n != std::floor(n))
-        throw InputError("bench planner: --variants needs a positive integer, got '" + value + "'");
-      o.variants = static_cast<int>(n);
-    } else if (a == "--families") {
-      o.families.clear();
-      std::stringstream ss(value);
-      for (std::string f; std::getline(ss, f, ',');) {
-        if (f.empty()) continue;
-        if (!isSceneVariantFamily(f)) makeSceneVariant(f, 0, 0);  // throws, naming the known ones
-        o.families.push_back(f);
-      }
-      if (o.families.empty()) throw InputError("bench planner: --families names no family");
-    } else if (a == "--seed") {
-      const double s = parseNumber(a, value);
-      if (s < 0 || s != std::floor(s))
-        throw InputError("bench planner: --seed needs a non-negative integer, got '" + value + "'");
-      o.seed = static_cast<std::uint64_t>(s);
-    } else if (a == "--time-budget") {
-      o.time_budget_s = parseNumber(a, value);
-      if (!(o.time_budget_s > 0))
-        throw InputError("bench planner: --time-budget must be positive, got '" + value + "'");
-    } else if (a == "--max-transition-steps") {
-      const double n = parseNumber(a, value);
+    if (parseVariantOption("planner", a, value, &o)) continue;
+    if (a == "--max-transition-steps") {
+      const double n = parseBenchNumber("planner", a, value);
       if (n < 0 || n != std::floor(n))
         throw InputError(
             "bench planner: --max-transition-steps needs a non-negative integer (0: no bound), got "
@@ -122,15 +88,6 @@ Options parseOptions(const std::vector<std::string>& args) {
     }
   }
   return o;
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double at = p * (v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(at));
-  const size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (at - lo) * (v[hi] - v[lo]);
 }
 
 // Steps of the plan's longest concave transition (core/plan_transitions.h; the planner counts the
@@ -230,8 +187,6 @@ nlohmann::json attemptJson(const Attempt& a) {
   return j;
 }
 
-nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
-
 nlohmann::json tallyJson(const Tally& t, double budget_s) {
   nlohmann::json statuses = nlohmann::json::object();
   for (const auto& [k, v] : t.statuses) statuses[k] = v;
@@ -246,28 +201,21 @@ nlohmann::json tallyJson(const Tally& t, double budget_s) {
           {"infeasible", t.infeasible},
           {"not_found_on_infeasible", t.refused_infeasible},
           {"found_on_infeasible", t.found_infeasible},
-          {"infeasible_answer_time_median_s", number(percentile(t.time_infeasible_s, 0.5))},
-          {"infeasible_answer_time_max_s", number(max_refusal)},
+          {"infeasible_answer_time_median_s", jsonNumber(percentile(t.time_infeasible_s, 0.5))},
+          {"infeasible_answer_time_max_s", jsonNumber(max_refusal)},
           {"infeasible_answered_within_budget",
            t.time_infeasible_s.empty() || max_refusal <= budget_s * 1.05 + 0.5},
-          {"planning_time_median_s", number(percentile(t.time_found_s, 0.5))},
-          {"planning_time_p95_s", number(percentile(t.time_found_s, 0.95))},
-          {"steps_median", number(percentile(t.steps, 0.5))},
-          {"steps_min", number(percentile(t.steps, 0.0))},
-          {"steps_max", number(percentile(t.steps, 1.0))},
-          {"transition_steps_median", number(percentile(t.transition_steps, 0.5))},
-          {"transition_steps_max", number(percentile(t.transition_steps, 1.0))},
-          {"min_stability_margin", number(t.min_stability)},
-          {"min_adhesion_margin", number(t.min_adhesion)},
+          {"planning_time_median_s", jsonNumber(percentile(t.time_found_s, 0.5))},
+          {"planning_time_p95_s", jsonNumber(percentile(t.time_found_s, 0.95))},
+          {"steps_median", jsonNumber(percentile(t.steps, 0.5))},
+          {"steps_min", jsonNumber(percentile(t.steps, 0.0))},
+          {"steps_max", jsonNumber(percentile(t.steps, 1.0))},
+          {"transition_steps_median", jsonNumber(percentile(t.transition_steps, 0.5))},
+          {"transition_steps_max", jsonNumber(percentile(t.transition_steps, 1.0))},
+          {"min_stability_margin", jsonNumber(t.min_stability)},
+          {"min_adhesion_margin", jsonNumber(t.min_adhesion)},
           {"checker_rejections", t.rejected},
           {"statuses", statuses}};
-}
-
-std::string fixed(double v, int decimals) {
-  if (!std::isfinite(v)) return "-";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
 }
 
 void printRow(const std::string& family, const std::string& planner, const Tally& t) {

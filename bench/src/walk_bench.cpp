@@ -34,6 +34,7 @@
 #include "ferroclimb/foothold_planner/heuristic_planner.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
 #include "ferroclimb/mapping/surface_map.h"
+#include "variant_bench_options.h"
 
 namespace ferroclimb::bench {
 namespace {
@@ -48,11 +49,8 @@ const std::vector<std::string> kDefaultFamilies = {
     "ground_to_wall", "wall_to_ceiling", "ceiling_to_wall", "wall_to_ground", "flat_ground", "wall",
     "ceiling",        "i_beam",          "ship_hull_ribs",  "rusty_patches",  "tank"};
 
-struct Options {
-  int variants = 50;
-  std::vector<std::string> families = kDefaultFamilies;
-  std::uint64_t seed = 1;
-  double time_budget_s = 30.0;
+struct Options : VariantOptions {
+  Options() { families = kDefaultFamilies; }
   double duration_s = 120.0;
   bool baseline = false;
   std::string out;
@@ -86,16 +84,6 @@ const char* const kHelp =
     "                    variants' scene files under DIR/variants/\n"
     "  --robot FILE      robot configuration (default config/magnecko.yaml)\n";
 
-double parseNumber(const std::string& flag, const std::string& text) {
-  try {
-    size_t used = 0;
-    const double v = std::stod(text, &used);
-    if (used == text.size() && std::isfinite(v)) return v;
-  } catch (const std::exception&) {
-  }
-  throw InputError("bench walk: " + flag + " needs a number, got '" + text + "'");
-}
-
 Options parseOptions(const std::vector<std::string>& args) {
   Options o;
   for (size_t i = 0; i < args.size(); ++i) {
@@ -111,37 +99,9 @@ Options parseOptions(const std::vector<std::string>& args) {
     if (i + 1 >= args.size())
       throw InputError("bench walk: unknown or incomplete argument '" + a + "'; " + kUsage);
     const std::string& value = args[++i];
-    if (a == "--variants") {
-      const double n = parseNumber(a, value);
-      if (n < 1 || n != std::floor(n))
-        throw InputError("bench walk: --variants needs a positive integer, got '" + value + "'");
-      o.variants = static_cast<int>(n);
-    } else if (a == "--families") {
-      o.families.clear();
-      std::stringstream ss(value);
-      for (std::string f; std::getline(ss, f, ',');) {
-        if (f.empty()) continue;
-        if (!isSceneVariantFamily(f)) {
-          try {
-            makeSceneVariant(f, 0, 0);  // throws, naming the known families
-          } catch (const InputError& e) {
-            throw InputError(std::string("bench walk: --families: ") + e.what());
-          }
-        }
-        o.families.push_back(f);
-      }
-      if (o.families.empty()) throw InputError("bench walk: --families names no family");
-    } else if (a == "--seed") {
-      const double s = parseNumber(a, value);
-      if (s < 0 || s != std::floor(s))
-        throw InputError("bench walk: --seed needs a non-negative integer, got '" + value + "'");
-      o.seed = static_cast<std::uint64_t>(s);
-    } else if (a == "--time-budget") {
-      o.time_budget_s = parseNumber(a, value);
-      if (!(o.time_budget_s > 0))
-        throw InputError("bench walk: --time-budget must be positive, got '" + value + "'");
-    } else if (a == "--duration") {
-      o.duration_s = parseNumber(a, value);
+    if (parseVariantOption("walk", a, value, &o)) continue;
+    if (a == "--duration") {
+      o.duration_s = parseBenchNumber("walk", a, value);
       if (!(o.duration_s > 0))
         throw InputError("bench walk: --duration must be a positive number of seconds, got '" +
                          value + "'");
@@ -157,24 +117,6 @@ Options parseOptions(const std::vector<std::string>& args) {
   }
   if (o.robot.empty()) o.robot = o.data + "/config/magnecko.yaml";
   return o;
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return kNaN;
-  std::sort(v.begin(), v.end());
-  const double at = p * (v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(at));
-  const size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (at - lo) * (v[hi] - v[lo]);
-}
-
-nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
-
-std::string fixed(double v, int decimals) {
-  if (!std::isfinite(v)) return "-";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
 }
 
 // When each walked step's foot lifted off and touched down. The controller's stance flag of a leg
@@ -388,9 +330,9 @@ nlohmann::json walkJson(const Walk& w) {
                            {"complete_in_plan", t.planned.complete},
                            {"steps_walked", t.steps_walked},
                            {"walked", t.walked},
-                           {"lift_off_s", number(t.lift_off_s)},
-                           {"touchdown_s", number(t.touchdown_s)},
-                           {"time_s", number(t.time_s())}});
+                           {"lift_off_s", jsonNumber(t.lift_off_s)},
+                           {"touchdown_s", jsonNumber(t.touchdown_s)},
+                           {"time_s", jsonNumber(t.time_s())}});
   }
   nlohmann::json j = {{"outcome", w.outcome},
                       {"reached_goal", w.outcome == "goal"},
@@ -405,7 +347,7 @@ nlohmann::json walkJson(const Walk& w) {
   nlohmann::json steps = nlohmann::json::array();
   for (const StepTime& st : w.step_times)
     steps.push_back(
-        {{"lift_off_s", number(st.lift_off_s)}, {"touchdown_s", number(st.touchdown_s)}});
+        {{"lift_off_s", jsonNumber(st.lift_off_s)}, {"touchdown_s", jsonNumber(st.touchdown_s)}});
   j["step_times"] = steps;
   if (!w.step_times_error.empty()) j["step_times_error"] = w.step_times_error;
   j["max_joint_speed_rad_s"] = w.max_joint_speed_rad_s;
@@ -418,8 +360,8 @@ nlohmann::json walkJson(const Walk& w) {
               {"late_solves", w.mpc_late_solves},
               {"failures", w.mpc_failures},
               {"restarts", w.mpc_restarts},
-              {"median_solve_ms", number(w.mpc_median_solve_ms)},
-              {"p99_solve_ms", number(w.mpc_p99_solve_ms)}};
+              {"median_solve_ms", jsonNumber(w.mpc_median_solve_ms)},
+              {"p99_solve_ms", jsonNumber(w.mpc_p99_solve_ms)}};
   j["sim_time_s"] = w.sim_time_s;
   j["wall_time_s"] = w.wall_time_s;
   return j;
@@ -514,10 +456,10 @@ nlohmann::json tallyJson(const Tally& t) {
           {"steps_planned", t.steps_planned},
           {"transitions_planned", t.transitions_planned},
           {"transitions_walked", t.transition_s.size()},
-          {"transition_steps_median", number(percentile(t.transition_steps, 0.5))},
-          {"transition_steps_max", number(percentile(t.transition_steps, 1.0))},
-          {"transition_time_median_s", number(percentile(t.transition_s, 0.5))},
-          {"transition_time_max_s", number(percentile(t.transition_s, 1.0))},
+          {"transition_steps_median", jsonNumber(percentile(t.transition_steps, 0.5))},
+          {"transition_steps_max", jsonNumber(percentile(t.transition_steps, 1.0))},
+          {"transition_time_median_s", jsonNumber(percentile(t.transition_s, 0.5))},
+          {"transition_time_max_s", jsonNumber(percentile(t.transition_s, 1.0))},
           {"max_joint_speed_rad_s", t.max_speed},
           {"max_joint_torque_Nm", t.max_torque},
           {"max_normal_pull_N", t.max_pull},
@@ -525,11 +467,11 @@ nlohmann::json tallyJson(const Tally& t) {
           {"mpc_solves", t.mpc_solves},
           {"mpc_late_solves", t.mpc_late},
           {"mpc_failures", t.mpc_failures},
-          {"planning_time_median_s", number(percentile(t.plan_s, 0.5))},
+          {"planning_time_median_s", jsonNumber(percentile(t.plan_s, 0.5))},
           {"sim_time_s", sum(t.sim_s)},
           {"wall_time_s", sum(t.wall_s)},
-          {"walk_wall_time_median_s", number(percentile(t.wall_s, 0.5))},
-          {"walk_wall_time_max_s", number(percentile(t.wall_s, 1.0))}};
+          {"walk_wall_time_median_s", jsonNumber(percentile(t.wall_s, 0.5))},
+          {"walk_wall_time_max_s", jsonNumber(percentile(t.wall_s, 1.0))}};
 }
 
 std::string ratio(int a, int b) { return std::to_string(a) + "/" + std::to_string(b); }
