@@ -8,8 +8,9 @@
 // its foot stands. Three reach the goal without meeting all of that (since the MPC's force
 // regularisation went from 1e-3 to 1e-2, which took `bench walk` from 65 to 75 of 88 walks at the
 // goal and from 6 falls to 1): wall_to_ceiling 1 (2 of ~1,400 solves failed), 2 (LF stands at
-// 20°) and 3; for them the bounds are what keeps a walk safe: failed solves rare (no run towards
-// the five that hold the robot), pads below the flip angle when they stand.
+// 20°) and 3 (7 of ~1,450 failed; at 1e-3 it ended in a foot_slip hold); for them the bounds are
+// what keeps a walk safe: failed solves rare (at most 1 in 200, no run of the five that hold the
+// robot), the base within 8 cm, pads below the flip angle when they stand.
 
 #include <gtest/gtest.h>
 
