@@ -67,8 +67,6 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     gait.swing_duration_ground_s = 0.4;
     gait.max_body_speed_m_s = 0.25;
   }
-  if (getenv("FC_EXP_SWING")) gait.swing_duration_s = atof(getenv("FC_EXP_SWING"));
-  if (getenv("FC_EXP_SWINGG")) gait.swing_duration_ground_s = atof(getenv("FC_EXP_SWINGG"));
   if (options.speed_m_s > 0.0) {
     const double ground_step_s = crawl.ground_stride_m / (4.0 * options.speed_m_s);
     const double step_s = crawl.stride_m / (4.0 * options.speed_m_s);
