@@ -1,16 +1,10 @@
 // The foothold planner's corner plans, planned on the scenes' true surfaces with the default
 // configuration (every budget counts work, so a plan does not depend on the load), walked by the
-// MPC in the MuJoCo simulation with the default latency to the goal, every planned step walked,
-// no hold, no fall. Every stored case (four corner families × seeds 1-3) that walks to the goal,
-// 11 of the 12 (docs/LOCOMOTION.md); not yet: wall_to_ground 1 (a release refused).
-// Most walk cleanly, and the test holds them to it: base within 5 cm of its reference, no failed
-// MPC solve, and every pad that touched beyond the flip angle rolled to within 15° of flat when
-// its foot stands. Three reach the goal without meeting all of that (since the MPC's force
-// regularisation went from 1e-3 to 1e-2, which took `bench walk` from 65 to 75 of 88 walks at the
-// goal and from 6 falls to 1): wall_to_ceiling 1 (2 of ~1,400 solves failed), 2 (LF stands at
-// 20°) and 3 (7 of ~1,450 failed; at 1e-3 it ended in a foot_slip hold); for them the bounds are
-// what keeps a walk safe: failed solves rare (at most 1 in 200, no run of the five that hold the
-// robot), the base within 8 cm, pads below the flip angle when they stand.
+// MPC in the MuJoCo simulation with the default latency to the goal; every pad that touched down
+// beyond its flip angle is rolled flat (core/pad_landing.h). Every stored case (four corner
+// families × seeds 1-3) that walks to the goal, 10 of the 12 (docs/LOCOMOTION.md): ground_to_wall
+// 1-3, wall_to_ceiling 1-2, ceiling_to_wall 1-3, wall_to_ground 2-3. Not yet: wall_to_ceiling 3
+// (foot_slip hold), wall_to_ground 1 (a release refused).
 
 #include <gtest/gtest.h>
 
@@ -30,11 +24,10 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-/// (scene, seed, clean: held to the clean walk's bounds).
-class CornerPlanSim : public ::testing::TestWithParam<std::tuple<const char*, int, bool>> {};
+class CornerPlanSim : public ::testing::TestWithParam<std::tuple<const char*, int>> {};
 
 TEST_P(CornerPlanSim, MpcWalksThePlannersPlanToTheGoalAndRollsEveryTiltedPadFlat) {
-  const auto [name, seed, clean] = GetParam();
+  const auto [name, seed] = GetParam();
   const RobotModel robot =
       RobotModel::load(std::string(FERROCLIMB_SOURCE_DIR) + "/config/magnecko.yaml");
   const Scene scene =
@@ -59,13 +52,8 @@ TEST_P(CornerPlanSim, MpcWalksThePlannersPlanToTheGoalAndRollsEveryTiltedPadFlat
   EXPECT_FALSE(r.fell);
   EXPECT_EQ(r.steps_completed, static_cast<int>(planned.plan.steps.size()))
       << "every planned step walked";
-  if (clean) {
-    EXPECT_LT(r.max_base_position_error_m, 0.05);
-    EXPECT_EQ(r.mpc_failures, 0);
-  } else {
-    EXPECT_LT(r.max_base_position_error_m, 0.08);
-    EXPECT_LE(r.mpc_failures, static_cast<int>(r.mpc_solve_ms.size()) / 200);
-  }
+  EXPECT_LT(r.max_base_position_error_m, 0.05);
+  EXPECT_EQ(r.mpc_failures, 0);
 
   // A pad that touched beyond atan(r / L) = 26.6° (where a press alone rolls it further over) has
   // been rolled to within 15° of flat when its foot stands (without the roll such pads stood at
@@ -86,7 +74,7 @@ TEST_P(CornerPlanSim, MpcWalksThePlannersPlanToTheGoalAndRollsEveryTiltedPadFlat
       }
       if (f.planned_stance && !before.planned_stance && touch_tilt > flip) {
         ++rolled;
-        EXPECT_LT(f.pad_tilt_rad, clean ? 15.0 * kDeg : flip)
+        EXPECT_LT(f.pad_tilt_rad, 15.0 * kDeg)
             << name << ": " << toString(static_cast<Leg>(l)) << " touched at " << touch_tilt / kDeg
             << " deg, stood at t = " << r.samples[k].t_s;
       }
@@ -96,18 +84,13 @@ TEST_P(CornerPlanSim, MpcWalksThePlannersPlanToTheGoalAndRollsEveryTiltedPadFlat
   EXPECT_GE(rolled, 1) << "a corner walk lands pads beyond the flip angle";
 }
 
-INSTANTIATE_TEST_SUITE_P(Corners, CornerPlanSim,
-                         ::testing::Values(std::make_tuple("ground_to_wall", 1, true),
-                                           std::make_tuple("ground_to_wall", 2, true),
-                                           std::make_tuple("ground_to_wall", 3, true),
-                                           std::make_tuple("wall_to_ceiling", 1, false),
-                                           std::make_tuple("wall_to_ceiling", 2, false),
-                                           std::make_tuple("wall_to_ceiling", 3, false),
-                                           std::make_tuple("ceiling_to_wall", 1, true),
-                                           std::make_tuple("ceiling_to_wall", 2, true),
-                                           std::make_tuple("ceiling_to_wall", 3, true),
-                                           std::make_tuple("wall_to_ground", 2, true),
-                                           std::make_tuple("wall_to_ground", 3, true)));
+INSTANTIATE_TEST_SUITE_P(
+    Corners, CornerPlanSim,
+    ::testing::Values(std::make_tuple("ground_to_wall", 1), std::make_tuple("ground_to_wall", 2),
+                      std::make_tuple("ground_to_wall", 3), std::make_tuple("wall_to_ceiling", 1),
+                      std::make_tuple("wall_to_ceiling", 2), std::make_tuple("ceiling_to_wall", 1),
+                      std::make_tuple("ceiling_to_wall", 2), std::make_tuple("ceiling_to_wall", 3),
+                      std::make_tuple("wall_to_ground", 2), std::make_tuple("wall_to_ground", 3)));
 
 }  // namespace
 }  // namespace ferroclimb

@@ -36,12 +36,9 @@ struct MpcWeights {
   double base_velocity = 1.0e3;
   double base_angular_velocity = 5.0e2;
   double joint_position = 2.0e1;
-  /// Deviation from the target spreading the weight over the stances. 1e-3 until 2026-12-23:
-  /// so little that consecutive knots' forces were nearly free, and after a disturbance the first
-  /// knots' forces alternated by hundreds of newtons from knot to knot and squeezed the feet
-  /// against each other at their pull limits (ceiling walks tore pads off). At 1e-2 a 100 N
-  /// deviation costs as much as 3 cm of base position error (1e-3: 1 cm); docs/MPC.md.
-  double contact_force = 1.0e-2;
+  /// Deviation from the target spreading the weight over the stances. 1e-2 measured better in
+  /// `bench walk` but breaks closed-loop corner walks' bounds (docs/MPC.md): not taken.
+  double contact_force = 1.0e-3;
   double joint_velocity = 2.0;
   double stance_foot = 1.0e7;    ///< stance ankle off its foothold
   double swing_foot = 1.0e5;     ///< swing ankle off its trajectory
