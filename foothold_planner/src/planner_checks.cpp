@@ -69,22 +69,17 @@ bool MapWorld::legFree(const Eigen::Isometry3d& T, Leg leg, const Eigen::Vector3
   return true;
 }
 
-bool MapWorld::padRoom(const Foothold& f) const {
-  const Eigen::Vector3d n = f.n_world.normalized();
-  const Eigen::Vector3d ankle = f.p_world + robot_.legGeometry().foot_length_m * n;
-  const double reach = robot_.padReach_m(), r2 = reach * reach;
-  const Eigen::Vector3d r = Eigen::Vector3d::Constant(reach);
-  const Eigen::Vector3i lo = cellOf(ankle - r), hi = cellOf(ankle + r);
-  for (int x = lo.x(); x <= hi.x(); ++x) {
-    for (int y = lo.y(); y <= hi.y(); ++y) {
-      for (int z = lo.z(); z <= hi.z(); ++z) {
+template <class InTheWay>
+bool MapWorld::surfacePointsClear(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                                  InTheWay in_the_way) const {
+  const Eigen::Vector3i a = cellOf(lo), b = cellOf(hi);
+  for (int x = a.x(); x <= b.x(); ++x) {
+    for (int y = a.y(); y <= b.y(); ++y) {
+      for (int z = a.z(); z <= b.z(); ++z) {
         const auto it = surface_points_.find(Eigen::Vector3i(x, y, z));
         if (it == surface_points_.end()) continue;
         for (const Eigen::Vector3d& p : it->second) {
-          if ((p - ankle).squaredNorm() < r2 &&
-              n.dot(p - f.p_world) > RobotModel::kPadRoomFloor_m) {
-            return false;
-          }
+          if (in_the_way(p)) return false;
         }
       }
     }
@@ -92,25 +87,25 @@ bool MapWorld::padRoom(const Foothold& f) const {
   return true;
 }
 
+bool MapWorld::padRoom(const Foothold& f) const {
+  const Eigen::Vector3d n = f.n_world.normalized();
+  const Eigen::Vector3d ankle = f.p_world + robot_.legGeometry().foot_length_m * n;
+  const double reach = robot_.padReach_m(), r2 = reach * reach;
+  const Eigen::Vector3d r = Eigen::Vector3d::Constant(reach);
+  return surfacePointsClear(ankle - r, ankle + r, [&](const Eigen::Vector3d& p) {
+    return (p - ankle).squaredNorm() < r2 && n.dot(p - f.p_world) > RobotModel::kPadRoomFloor_m;
+  });
+}
+
 bool MapWorld::pointsClear(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                            double radius_m) const {
   const Eigen::Vector3d ab = b - a;
   const double len2 = ab.squaredNorm(), r2 = radius_m * radius_m;
   const Eigen::Vector3d r = Eigen::Vector3d::Constant(radius_m);
-  const Eigen::Vector3i lo = cellOf(a.cwiseMin(b) - r), hi = cellOf(a.cwiseMax(b) + r);
-  for (int x = lo.x(); x <= hi.x(); ++x) {
-    for (int y = lo.y(); y <= hi.y(); ++y) {
-      for (int z = lo.z(); z <= hi.z(); ++z) {
-        const auto it = surface_points_.find(Eigen::Vector3i(x, y, z));
-        if (it == surface_points_.end()) continue;
-        for (const Eigen::Vector3d& p : it->second) {
-          const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-          if ((a + t * ab - p).squaredNorm() < r2) return false;
-        }
-      }
-    }
-  }
-  return true;
+  return surfacePointsClear(a.cwiseMin(b) - r, a.cwiseMax(b) + r, [&](const Eigen::Vector3d& p) {
+    const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    return (a + t * ab - p).squaredNorm() < r2;
+  });
 }
 
 LegEvaluation MapWorld::legKinematics(const Eigen::Isometry3d& T, Leg leg, const Foothold& f,

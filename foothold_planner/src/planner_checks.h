@@ -102,6 +102,10 @@ class MapWorld {
     }
   };
   Eigen::Vector3i cellOf(const Eigen::Vector3d& p) const;
+  /// No point of surface_points_ in the cells from `lo` to `hi` (world corners) is `in_the_way`.
+  template <class InTheWay>
+  bool surfacePointsClear(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                          InTheWay in_the_way) const;
   /// The capsule a-b of this radius clear of surface_points_.
   bool pointsClear(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius_m) const;
 

@@ -56,6 +56,18 @@ class CrawlControllerOnCan : public ::testing::Test {
     controller_->start(measurement_);
   }
 
+  /// Drops the next state frame of motor 7 on the bus and ticks until read() reports it.
+  void dropOneStateFrameAndSeeTheFault() {
+    CanFaultInjection faults;
+    faults.match_all = false;
+    faults.filter = CanFilter{joint_protocol::kStateBaseId + 7, 0x7FF, false};
+    faults.drop_first = 1;
+    bus_.bus.setFaults(faults);
+    bool faulted = false;
+    for (int i = 0; i < 20 && !faulted; ++i) faulted = !tick().ok();
+    ASSERT_TRUE(faulted) << "the dropped frame was not reported";
+  }
+
   /// One controller tick on the bus; returns what read() said.
   HardwareStatus tick() {
     const HardwareStatus status = hw_.read(&measurement_);
@@ -111,14 +123,8 @@ TEST_F(CrawlControllerOnCan, SetPointsReachTheMotorsOverTheBus) {
 TEST_F(CrawlControllerOnCan, ALostFramePutsTheRobotInTheSafeHold) {
   start();
   for (int i = 0; i < 100; ++i) ASSERT_TRUE(tick().ok()) << hw_.faultMessage();
-  CanFaultInjection faults;
-  faults.match_all = false;
-  faults.filter = CanFilter{joint_protocol::kStateBaseId + 7, 0x7FF, false};
-  faults.drop_first = 1;
-  bus_.bus.setFaults(faults);
-  bool faulted = false;
-  for (int i = 0; i < 20 && !faulted; ++i) faulted = !tick().ok();
-  ASSERT_TRUE(faulted) << "the dropped frame was not reported";
+  dropOneStateFrameAndSeeTheFault();
+  if (HasFatalFailure()) return;
   const ControllerTelemetry& t = controller_->telemetry();
   EXPECT_EQ(t.mode, ControllerMode::kHolding);
   EXPECT_EQ(t.hold_reason, HoldReason::kHardwareFault);
@@ -163,14 +169,8 @@ TEST_F(CrawlControllerOnCan, AHoldSwitchesAMagnetBeingReleasedBackOn) {
       controller_->hold(HoldReason::kHardwareFault);
       tick();
     } else {
-      CanFaultInjection faults;
-      faults.match_all = false;
-      faults.filter = CanFilter{joint_protocol::kStateBaseId + 7, 0x7FF, false};
-      faults.drop_first = 1;
-      bus_.bus.setFaults(faults);
-      bool faulted = false;
-      for (int i = 0; i < 20 && !faulted; ++i) faulted = !tick().ok();
-      ASSERT_TRUE(faulted) << "the dropped frame was not reported";
+      dropOneStateFrameAndSeeTheFault();
+      if (HasFatalFailure()) return;
     }
     EXPECT_EQ(controller_->telemetry().mode, ControllerMode::kHolding);
     EXPECT_EQ(last_command_.magnets[index(first)], MagnetCommand::kOn);
