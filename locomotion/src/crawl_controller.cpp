@@ -228,17 +228,48 @@ struct CrawlController::Impl {
     Eigen::Vector3d axis = Eigen::Vector3d::Unit(0);   ///< turns the pad's face normal onto n
     Eigen::Vector3d ankle0 = Eigen::Vector3d::Zero();  ///< where the ankle touched
     Eigen::Vector3d n = Eigen::Vector3d::Unit(2);      ///< the planned surface normal
+    /// A point of the foothold's plane: the pad is flat where the ankle stands foot_length above
+    /// it. (The plane through the pivot need not be: the pivot is where the tibia's axis says the
+    /// pad's lowest edge is, and a pad that swung on its springs touched elsewhere.)
+    Eigen::Vector3d surface = Eigen::Vector3d::Zero();
+    bool on_edge = false;  ///< settling, and still standing on an edge
   } roll;
 
+  /// How much higher the rolling foot's ankle stands above its foothold's plane than a flat pad
+  /// puts it: r sin θ − L (1 − cos θ) for a pad tilted θ on its edge.
+  double padHeight_m(const Eigen::Vector3d& ankle) const {
+    return roll.n.dot(ankle - roll.surface) - footLength();
+  }
+
   /// Starts a roll if the pad touched tilted: the springs held it along the tibia in the air, so
-  /// its face normal is the tibia's axis reversed, and it touched with the edge lowest along n.
-  bool startRoll(Leg leg, const Eigen::Vector3d& n, double touched_at_s, double t) {
+  /// its face normal is the tibia's axis reversed, and it touched with the edge lowest along the
+  /// normal of its foothold `to`.
+  bool startRoll(Leg leg, const Foothold& to, double touched_at_s, double t) {
+    const Eigen::Vector3d n = to.n_world.normalized();
     const Eigen::Matrix3d R = telemetry.estimate.T_world_base.linear();
     const Eigen::Vector3d axis =
         -(R * robot.leg(leg).tibiaDirection_base(telemetry.estimate.q_legs[index(leg)]));
     const Eigen::Vector3d ankle = estimator.ankle_world(leg);
     const PadLanding r = padRoll(ankle, axis, n, robot.magnet().pad_radius_m, footLength());
-    if (!(r.tilt_rad >= config.pad_roll_min_tilt_rad) || r.axis_world.isZero()) return false;
+    if (!(r.tilt_rad >= config.pad_roll_min_tilt_rad) || r.axis_world.isZero()) {
+      // The tibia stands (nearly) square to the surface, but the ankle stands as high as a pad
+      // on its edge puts it: the pad swung on its springs. It settles under the press (and the
+      // magnet) before it stands, as a rolled pad does; pressed at once by the stance, such pads
+      // stayed 12-19° tilted.
+      const double height = n.dot(ankle - to.p_world) - footLength();
+      if (!(height > config.pad_edge_height_m)) return false;
+      roll = PadRoll{};
+      roll.active = true;
+      roll.leg = leg;
+      roll.start_s = roll.stopped_s = t;
+      roll.stopped = true;
+      roll.touched_at_s = touched_at_s;
+      roll.pivot = ankle - n.dot(ankle - to.p_world) * n;
+      roll.surface = to.p_world;
+      roll.ankle0 = roll.last_ankle = ankle;
+      roll.n = n;
+      return true;
+    }
     roll.active = true;
     roll.leg = leg;
     roll.start_s = t;
@@ -260,6 +291,7 @@ struct CrawlController::Impl {
     roll.extra_rad = 0.0;
     roll.stopped = false;
     roll.pivot = r.pivot_world;
+    roll.surface = to.p_world;
     roll.axis = r.axis_world;
     roll.ankle0 = ankle;
     roll.last_ankle = ankle;
@@ -300,6 +332,10 @@ struct CrawlController::Impl {
       // angle of flat flattens under a press, if its ankle may move with it).
       *p = estimator.ankle_world(roll.leg);
       v->setZero();
+      // A pad still on an edge is pressed down to where a flat pad puts the ankle, and further by
+      // the touchdown press, with the stance's stiffness: the soft roll press (15 N) did not
+      // flatten a pad left 15° tilted on a wall against its springs; this one does.
+      if (roll.on_edge) *p -= (padHeight_m(*p) + config.touchdown_press_m) * roll.n;
       return;
     }
     const MinJerk m = minJerk((t - roll.start_s) / roll.duration_s);
@@ -310,6 +346,16 @@ struct CrawlController::Impl {
   }
 
   double footLength() const { return robot.legGeometry().foot_length_m; }
+
+  /// When the rolling pad is expected to stand, settled, and take load. Until then the swing
+  /// phase stays open, so the body's next shift starts no earlier: the support the shift needs
+  /// includes the landed foot (a shift begun on three feet loaded them beyond their pull limits on
+  /// a ceiling, and the MPC's solutions diverged). (A roll that goes on past its planned time to
+  /// lay the pad flat is expected done now.)
+  double rollLoadedFrom_s(double t) const {
+    return std::max(t, (roll.stopped ? roll.stopped_s : roll.start_s + roll.duration_s) +
+                           config.pad_roll_settle_s);
+  }
 
   /// Fraction of full holding force of a foot's magnet at time t, from the commands sent.
   double magnetFraction(Leg leg, double t) const {
@@ -475,12 +521,19 @@ struct CrawlController::Impl {
           // (Low-passed over about 10 ticks; not in the touchdown's own impact.)
           const double drag_N = along.dot(exertedForce_world(leg, m) - force_baseline_world);
           roll.drag_N += 0.1 * (drag_N - roll.drag_N);
-          const bool dragged = t - roll.start_s >= config.pad_roll_blank_s &&
-                               roll.drag_N > config.pad_roll_max_drag_N;
           // Past the predicted tilt (the pad hung off its tibia's axis), the roll goes on while
           // the ankle still stands higher above the surface (the plane through the pivot) than a
           // flat pad puts it: r sin θ − L (1 − cos θ) for a residual tilt θ, 1.5 mm at 3°.
-          const double height = roll.n.dot(estimator.ankle_world(leg) - roll.pivot) - footLength();
+          const Eigen::Vector3d ankle_now = estimator.ankle_world(leg);
+          const double height = roll.n.dot(ankle_now - roll.pivot) - footLength();
+          // The drag stops the roll of a pad that lies (nearly) flat; one whose ankle still stands
+          // as high above its foothold's plane as a pad on its edge puts it is rolling, and is
+          // stopped only beyond twice that drag. (Stopped by the drag alone, pads on a ceiling
+          // stood 18-30° tilted, rolled over under load and peeled.)
+          const bool dragged = t - roll.start_s >= config.pad_roll_blank_s &&
+                               roll.drag_N > config.pad_roll_max_drag_N &&
+                               (padHeight_m(ankle_now) <= config.pad_edge_height_m ||
+                                roll.drag_N > 2.0 * config.pad_roll_max_drag_N);
           const bool done = t - roll.start_s >= roll.duration_s;
           if (done && !dragged && height > config.pad_roll_flat_height_m &&
               roll.extra_rad < config.pad_roll_max_extra_rad) {
@@ -497,11 +550,21 @@ struct CrawlController::Impl {
         const Eigen::Vector3d ankle = estimator.ankle_world(leg);
         const double ankle_speed = (ankle - roll.last_ankle).norm() / tick;
         roll.last_ankle = ankle;
-        const bool settled = roll.stopped && ((t - roll.stopped_s >= config.pad_roll_min_settle_s &&
-                                               ankle_speed < config.pad_roll_settled_speed_m_s) ||
-                                              t - roll.stopped_s >= config.pad_roll_settle_s);
+        // A pad still standing on an edge (its ankle higher above its foothold's plane than a flat
+        // pad puts it) is pressed flat, stiffly (rollReference), for up to pad_roll_flatten_s. Not
+        // by the IK baseline: its stance legs hold the body by position alone, and the press lifted
+        // the body off its reference until a leg lost its reach.
+        const bool flat = padHeight_m(ankle) <= config.pad_edge_height_m;
+        const bool on_edge = roll.stopped && !flat && config.source == JointTargetSource::kMpc;
+        roll.on_edge = on_edge;
+        const double since_stop = t - roll.stopped_s;
+        const bool settled =
+            roll.stopped &&
+            ((since_stop >= config.pad_roll_min_settle_s && !on_edge &&
+              ankle_speed < config.pad_roll_settled_speed_m_s) ||
+             since_stop >= (on_edge ? config.pad_roll_flatten_s : config.pad_roll_settle_s));
         if (!settled) {
-          schedule.retimePhaseEnd(phase, t + tick);
+          schedule.retimePhaseEnd(phase, std::max(t + tick, rollLoadedFrom_s(t)));
           return;
         }
         roll.active = false;
@@ -567,8 +630,12 @@ struct CrawlController::Impl {
       // Progress along the swing's curve (the planned roll after it is the controller's own).
       const double progress = (t - p.start_s) / std::max(p.motion_s - p.roll_s, 1e-6);
       // The swing leg's own weight and motion show up in the torque-estimated push: compare with
-      // its level early in the swing, when the foot is surely in the air.
-      if (progress < 0.5) {
+      // its level late in the swing, before a touchdown may be signalled. (Early in the swing the
+      // lift-off's acceleration dominates it: measured there, the level sat 9-20 N off the one in
+      // the decelerating end of a ceiling swing, so touchdowns were noticed only at a 25-40 N push,
+      // 0.05-0.1 s late, the swing's PD pressing the foot into the surface meanwhile.)
+      if (progress >= config.touchdown_baseline_from_progress &&
+          progress < config.touchdown_min_progress) {
         force_baseline_world = push_samples == 0
                                    ? exerted
                                    : Eigen::Vector3d(0.9 * force_baseline_world + 0.1 * exerted);
@@ -605,8 +672,8 @@ struct CrawlController::Impl {
         }
         // Pulses that completed before the touchdown may have fired in the air.
         magnets[index(leg)].contact_since_s = touched_at_s;
-        if (startRoll(leg, n_to, touched_at_s, t)) {
-          schedule.retimePhaseEnd(phase, t + tick);
+        if (startRoll(leg, step.to, touched_at_s, t)) {
+          schedule.retimePhaseEnd(phase, std::max(t + tick, rollLoadedFrom_s(t)));
           return;
         }
         land(leg, step, touched_at_s, t, true);
@@ -734,9 +801,7 @@ struct CrawlController::Impl {
       in.ankle_override[i] = true;
       // The MPC's horizon sees the foot without load until the roll and its settling are done.
       // (A roll that goes on past its planned time to lay the pad flat is expected done now.)
-      in.unloaded_until_s[i] =
-          (roll.stopped ? roll.stopped_s : std::max(t, roll.start_s + roll.duration_s)) +
-          config.pad_roll_settle_s;
+      in.unloaded_until_s[i] = rollLoadedFrom_s(t);
       rollReference(t + config.tick_period_s, &in.ankle_override_p_world[i],
                     &in.ankle_override_v_world[i]);
     } else if (searching(t + config.tick_period_s)) {
@@ -779,7 +844,7 @@ struct CrawlController::Impl {
         jc.torque_ff_Nm = tau_ff[i][j];
         jc.kp_Nm_per_rad = st ? config.kp_stance_Nm_per_rad : config.kp_swing_Nm_per_rad;
         jc.kd_Nm_s_per_rad = st ? config.kd_stance_Nm_s_per_rad : config.kd_swing_Nm_s_per_rad;
-        if (!holding && roll.active && roll.leg == leg) {
+        if (!holding && roll.active && roll.leg == leg && !roll.on_edge) {
           jc.kp_Nm_per_rad = config.kp_roll_Nm_per_rad;
           jc.kd_Nm_s_per_rad = config.kd_roll_Nm_s_per_rad;
         }

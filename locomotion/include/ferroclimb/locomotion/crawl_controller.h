@@ -70,8 +70,10 @@ struct CrawlControllerConfig {
   /// The support check's cones and pull limits are tightened by this fraction.
   double support_cone_shrink = 0.1;
   /// Touchdown: after this fraction of the swing, the foot pushes on the surface with
-  /// touchdown_force_N more than it did early in the swing (estimated from the joint torques).
+  /// touchdown_force_N more than it did between touchdown_baseline_from_progress and this
+  /// fraction of the swing (estimated from the joint torques).
   double touchdown_min_progress = 0.8;
+  double touchdown_baseline_from_progress = 0.4;
   double touchdown_force_N = 15.0;
   /// ... or, at the end of the swing and during the search, the ankle stays this far behind its
   /// descending reference.
@@ -100,10 +102,17 @@ struct CrawlControllerConfig {
   /// the pad's lowest edge at gait.pad_roll_rate_rad_s, pressed onto the surface.
   /// A press along the normal alone rolls a pad tilted beyond atan(r / L) further over.
   double pad_roll_min_tilt_rad = 0.05;
+  /// A pad whose ankle stands more than this above where a flat pad on its foothold puts it stands
+  /// on an edge (tilted by about 4° or more): its roll is not stopped by the drag below, it is
+  /// given pad_roll_flatten_s to settle, and a foot whose tibia stood within pad_roll_min_tilt_rad
+  /// of square when it touched (the pad swung on its springs) settles under the roll's press
+  /// before it stands.
+  double pad_edge_height_m = 0.003;
   /// The roll stops where the foot pushes along its motion with more than this (from the joint
   /// torques, against the swing's own level): the pad is flat, or was not tilted as predicted.
   double pad_roll_max_drag_N = 15.0;
-  /// ... looked at only this long after the touchdown (its impact pushes too).
+  /// That is, unless the pad stands on an edge (pad_edge_height_m): then it rolls on up to twice
+  /// that drag. The drag is looked at only this long after the touchdown (its impact pushes too).
   double pad_roll_blank_s = 0.05;
   /// Past the predicted tilt the roll goes on, at a quarter of its rate and for at most
   /// pad_roll_max_extra_rad, while the ankle stands more than this above where a flat pad puts it.
@@ -117,6 +126,9 @@ struct CrawlControllerConfig {
   /// flat under the press and the magnet (the ankle slower than pad_roll_settled_speed_m_s after
   /// at least pad_roll_min_settle_s), at most pad_roll_settle_s, before the foot takes load.
   double pad_roll_settle_s = 0.1;
+  /// ... and at most this long while it still stands on an edge (pad_edge_height_m), flattening
+  /// under the press.
+  double pad_roll_flatten_s = 0.4;
   double pad_roll_min_settle_s = 0.02;
   double pad_roll_settled_speed_m_s = 0.02;
   /// The landing magnet is commanded on no earlier than the schedule's lead and only once the

@@ -36,9 +36,9 @@ struct MpcWeights {
   double base_velocity = 1.0e3;
   double base_angular_velocity = 5.0e2;
   double joint_position = 2.0e1;
-  /// Deviation from the target spreading the weight over the stances. 1e-2 measured better in
-  /// `bench walk` but breaks closed-loop corner walks' bounds (docs/MPC.md): not taken.
-  double contact_force = 1.0e-3;
+  /// Deviation from the target spreading the weight over the stances (1e-3 until 2026-12-23:
+  /// feet squeezed against each other with internal forces; docs/MPC.md).
+  double contact_force = 1.0e-2;
   double joint_velocity = 2.0;
   double stance_foot = 1.0e7;    ///< stance ankle off its foothold
   double swing_foot = 1.0e5;     ///< swing ankle off its trajectory
@@ -77,6 +77,10 @@ struct MpcConfig {
   /// (docs/MPC.md), and in closed loop on the simulated wall with a 7.5 kg payload the lag let the
   /// plan drift until solves failed; the second step costs ~1.7 ms.
   int max_iterations = 2;
+  /// A solution the acceptance test below refuses after max_iterations steps takes further steps,
+  /// up to this many in all (within time_limit_s; none when it is not above max_iterations), until
+  /// it passes; then, if it iterated from the warm start, the same from the reference.
+  int max_iterations_to_accept = 4;
   double time_limit_s = 0.012;  ///< a solve that takes longer is reported late (kTimeLimit)
   /// Time between two solve() calls, used to shift the previous solution as warm start when the
   /// caller does not say (solve's elapsed_s < 0).
