@@ -333,8 +333,9 @@ struct CrawlController::Impl {
       *p = estimator.ankle_world(roll.leg);
       v->setZero();
       // A pad still on an edge is pressed down to where a flat pad puts the ankle, and further by
-      // the touchdown press, with the stance's stiffness: the soft roll press (15 N) did not
-      // flatten a pad left 15° tilted on a wall against its springs; this one does.
+      // the touchdown press, with the leg's full gains (writeCommand; the swing's, as stiff as the
+      // stance's) instead of the roll's soft ones: the soft 15 N press did not flatten a pad left
+      // 15° tilted on a wall against its springs; this one does.
       if (roll.on_edge) *p -= (padHeight_m(*p) + config.touchdown_press_m) * roll.n;
       return;
     }
