@@ -256,18 +256,17 @@ struct CrawlController::Impl {
       // on its edge puts it: the pad swung on its springs. It settles under the press (and the
       // magnet) before it stands, as a rolled pad does; pressed at once by the stance, such pads
       // stayed 12-19° tilted.
-      const double height = n.dot(ankle - to.p_world) - footLength();
-      if (!(height > config.pad_edge_height_m)) return false;
-      roll = PadRoll{};
+      PadRoll settle;
+      settle.n = n;
+      settle.surface = to.p_world;
+      roll = settle;  // padHeight_m reads the plane from `roll`
+      if (!(padHeight_m(ankle) > config.pad_edge_height_m)) return false;
       roll.active = true;
       roll.leg = leg;
       roll.start_s = roll.stopped_s = t;
-      roll.stopped = true;
+      roll.stopped = true;  // nothing to roll: it settles (the pivot is not used)
       roll.touched_at_s = touched_at_s;
-      roll.pivot = ankle - n.dot(ankle - to.p_world) * n;
-      roll.surface = to.p_world;
       roll.ankle0 = roll.last_ankle = ankle;
-      roll.n = n;
       return true;
     }
     roll.active = true;
@@ -290,6 +289,7 @@ struct CrawlController::Impl {
     roll.drag_N = 0.0;
     roll.extra_rad = 0.0;
     roll.stopped = false;
+    roll.on_edge = false;
     roll.pivot = r.pivot_world;
     roll.surface = to.p_world;
     roll.axis = r.axis_world;
@@ -801,7 +801,6 @@ struct CrawlController::Impl {
       const int i = index(roll.leg);
       in.ankle_override[i] = true;
       // The MPC's horizon sees the foot without load until the roll and its settling are done.
-      // (A roll that goes on past its planned time to lay the pad flat is expected done now.)
       in.unloaded_until_s[i] = rollLoadedFrom_s(t);
       rollReference(t + config.tick_period_s, &in.ankle_override_p_world[i],
                     &in.ankle_override_v_world[i]);
@@ -886,7 +885,7 @@ void CrawlController::start(const RobotMeasurement& m) {
   d.touchdown_time.fill(-1e9);
   d.telemetry.estimate = d.estimator.update(m, d.estimatorFeet(m.time_s));
   d.phase = 0;
-  d.roll.active = false;
+  d.roll = Impl::PadRoll{};
   d.holding = false;
   d.telemetry.mode = ControllerMode::kWalking;
   d.telemetry.hold_reason = HoldReason::kNone;

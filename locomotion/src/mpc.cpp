@@ -244,6 +244,7 @@ class Mpc::Impl {
 
     bool fresh = false;
     bool iterate_finite = false;
+    bool accepted = false;
     reference_mismatch_ = false;
     if (inputs_ok) {
       updateKnots(reference);
@@ -255,21 +256,25 @@ class Mpc::Impl {
       if (have_previous_ && config_.restart_from_reference) restartIfBetter(reference, x0);
       fresh = runSolver(start);
       iterate_finite = fresh;
-      // Refused after its steps: more steps, then, if it iterated from the warm start, the same
-      // from the reference (a warm start carried into a poor region stays there).
-      if (fresh && !acceptable()) fresh = iterateToAcceptance(start);
-      if (fresh && !acceptable() && have_previous_ && !solution_.restarted) {
+      accepted = fresh && acceptable();
+      // Refused after its steps: more steps, then, if it iterated from the warm start and time is
+      // left, the same from the reference (a warm start carried into a poor region stays there).
+      if (fresh && !accepted) fresh = iterateToAcceptance(start, &accepted);
+      if (fresh && !accepted && have_previous_ && !solution_.restarted &&
+          secondsSince(start) < config_.time_limit_s) {
         const int spent = solution_.iterations;
         coldStart(reference, &x_, &u_);
         x_[0] = packState(x0);
         solution_.restarted = true;
-        fresh = runSolver(start) && iterateToAcceptance(start);
+        fresh = runSolver(start);
+        accepted = fresh && acceptable();
+        if (fresh && !accepted) fresh = iterateToAcceptance(start, &accepted);
         solution_.iterations += spent;  // all the steps this solve took
         iterate_finite = fresh;
       }
     }
-    const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-    if (fresh) fresh = acceptable();
+    const double elapsed = secondsSince(start);
+    fresh = fresh && accepted;
     const bool late = fresh && elapsed > config_.time_limit_s;
     if (fresh) {
       solution_.status = late ? MpcStatus::kTimeLimit
@@ -603,20 +608,26 @@ class Mpc::Impl {
     return r.ok && std::isfinite(r.final_cost);
   }
 
+  static double secondsSince(Clock::time_point start) {
+    return std::chrono::duration<double>(Clock::now() - start).count();
+  }
+
   // A solution the acceptance test refuses after max_iterations steps (its near-horizon dynamics
   // still broken: a contact change the warm start did not foresee) takes further single steps, up
-  // to max_iterations_to_accept in all and within the time limit, until it passes. False if a step
-  // fails.
-  bool iterateToAcceptance(Clock::time_point start) {
+  // to max_iterations_to_accept in all and within the time limit, until it passes (*accepted).
+  // False if a step fails.
+  bool iterateToAcceptance(Clock::time_point start, bool* accepted) {
     if (problem_) return true;  // the Ceres backends: their iterations are Ceres's
-    while (solution_.iterations < config_.max_iterations_to_accept) {
-      if (std::chrono::duration<double>(Clock::now() - start).count() > config_.time_limit_s) break;
+    while (solution_.iterations < config_.max_iterations_to_accept &&
+           secondsSince(start) <= config_.time_limit_s) {
       const StructuredResult r = structured_->solve(x_, u_, 1, config_.time_limit_s, start);
       if (!r.ok || !std::isfinite(r.final_cost)) return false;
       solution_.iterations += r.iterations;
       solution_.cost = r.final_cost;
       last_converged_ = r.converged;
-      if (r.iterations == 0 || acceptable()) break;
+      if (r.iterations == 0) break;
+      *accepted = acceptable();
+      if (*accepted) break;
     }
     return true;
   }
