@@ -982,6 +982,26 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
   return tel;
 }
 
+std::string CrawlController::replacePlan(const FootholdPlan& continuation, int at_stance) {
+  Impl& d = *impl_;
+  if (d.holding) return "the robot holds";
+  if (continuation.stances.empty()) return "the continuation has no stance";
+  if (at_stance < 0 || at_stance > static_cast<int>(d.schedule.plan().steps.size())) {
+    return "the plan has no stance " + std::to_string(at_stance);
+  }
+  const bool finished = d.telemetry.mode == ControllerMode::kFinished;
+  if (2 * at_stance < d.phase || (2 * at_stance == d.phase && !finished)) {
+    return "stance " + std::to_string(at_stance) + " is behind the robot";
+  }
+  if (d.off_sent_step >= at_stance) {
+    return "the magnet of stance " + std::to_string(at_stance) + "'s step is being released";
+  }
+  const std::string why = d.schedule.splice(continuation, at_stance, d.robot, d.telemetry.time_s);
+  if (!why.empty()) return why;
+  if (finished) d.telemetry.mode = ControllerMode::kWalking;
+  return {};
+}
+
 void CrawlController::hold(HoldReason reason) {
   Impl& d = *impl_;
   d.holdAt(reason, d.telemetry.estimate.q_legs, d.telemetry.time_s);

@@ -79,16 +79,20 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
   if (!(config_.swing_max_joint_speed_fraction > 0.0)) {
     throw InputError("gait: swing_max_joint_speed_fraction must be > 0");
   }
-  const double max_joint_speed_rad_s =
+  max_joint_speed_rad_s_ =
       config_.swing_max_joint_speed_fraction * robot.actuator().max_speed_rad_s;
-  double t = start_time_s;
+  appendPhases(robot, 0, start_time_s);
+}
+
+void GaitSchedule::appendPhases(const RobotModel& robot, size_t first_step, double t) {
+  const double max_joint_speed_rad_s = max_joint_speed_rad_s_;
   auto shiftDuration = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                            double minimum_s) {
     const double d = (b.translation() - a.translation()).norm();
     return std::max({minimum_s, d / config_.max_body_speed_m_s,
                      rotationAngle(a, b) / config_.max_body_rate_rad_s});
   };
-  for (size_t k = 0; k < plan_.steps.size(); ++k) {
+  for (size_t k = first_step; k < plan_.steps.size(); ++k) {
     const PlanStep& step = plan_.steps[k];
     const bool ground = groundStance(static_cast<int>(k));
     const double four_feet = ground ? config_.four_feet_ground_s : config_.four_feet_climbing_s;
@@ -161,7 +165,8 @@ bool GaitSchedule::groundStance(int step) const {
 }
 
 int GaitSchedule::phaseAt(double t_s) const {
-  // Phases are contiguous and ordered: the first whose end lies beyond t.
+  // Phases are ordered (contiguous but for the gap a splice while standing leaves): the first
+  // whose end lies beyond t.
   auto it = std::upper_bound(phases_.begin(), phases_.end(), t_s,
                              [](double t, const GaitPhase& p) { return t < p.end_s; });
   if (it == phases_.end()) return static_cast<int>(phases_.size()) - 1;
@@ -247,6 +252,67 @@ void GaitSchedule::retimePhaseEnd(int phase, double end_s) {
     phases_[j].start_s += delta;
     phases_[j].end_s += delta;
   }
+}
+
+std::string GaitSchedule::splice(const FootholdPlan& continuation, int at_stance,
+                                 const RobotModel& robot, double now_s) {
+  const int steps = static_cast<int>(plan_.steps.size());
+  if (at_stance < 0 || at_stance > steps) return "no stance " + std::to_string(at_stance);
+  const std::string inconsistent = continuation.consistencyError();
+  if (!inconsistent.empty()) return "the continuation is inconsistent: " + inconsistent;
+  const PlanStance& from = plan_.stances[at_stance];
+  const PlanStance& start = continuation.stances.front();
+  for (Leg leg : kAllLegs) {
+    const Foothold& a = from.feet[index(leg)];
+    const Foothold& b = start.feet[index(leg)];
+    if ((a.p_world - b.p_world).norm() > kSpliceFootTolerance_m ||
+        a.n_world.normalized().dot(b.n_world.normalized()) < std::cos(kSpliceAngleTolerance_rad)) {
+      return std::string("the continuation's foot ") + toString(leg) + " is not where stance " +
+             std::to_string(at_stance) + " has it";
+    }
+  }
+  // The phase that starts from stance `at_stance`: the shift before its step, or the final shift.
+  const int first_phase = 2 * at_stance;
+  const GaitPhase& replaced = phases_[first_phase];
+  double t0 = replaced.start_s;
+  if (now_s > replaced.start_s) {
+    // Only the final shift may be replaced once it has begun, and only when its motion is over:
+    // the robot stands in the last stance, its body where the continuation starts it.
+    if (replaced.type != PhaseType::kFinalShift || now_s < replaced.start_s + replaced.motion_s) {
+      return "stance " + std::to_string(at_stance) + "'s phase has begun";
+    }
+    const BodyReference standing = body(now_s);
+    const Eigen::Vector3d dp =
+        standing.T_world_base.translation() - start.T_world_base.translation();
+    if (dp.norm() > kSpliceFootTolerance_m ||
+        rotationAngle(standing.T_world_base, start.T_world_base) > kSpliceAngleTolerance_rad) {
+      return "the continuation's body does not start where the robot stands";
+    }
+    t0 = now_s;
+  } else {
+    const Eigen::Vector3d dp = from.T_world_base.translation() - start.T_world_base.translation();
+    if (dp.norm() > kSpliceFootTolerance_m ||
+        rotationAngle(from.T_world_base, start.T_world_base) > kSpliceAngleTolerance_rad) {
+      return "the continuation's body does not start where stance " + std::to_string(at_stance) +
+             " has it";
+    }
+  }
+  // Steps already scheduled keep their lift when the continuation's plan has another.
+  for (int k = 0; k < at_stance; ++k) {
+    plan_.steps[k].swing_clearance_m = plan_.swingClearance_m(plan_.steps[k]);
+  }
+  plan_.stances.resize(at_stance);
+  plan_.steps.resize(at_stance);
+  plan_.stances.insert(plan_.stances.end(), continuation.stances.begin(),
+                       continuation.stances.end());
+  plan_.steps.insert(plan_.steps.end(), continuation.steps.begin(), continuation.steps.end());
+  plan_.T_world_base_final = continuation.T_world_base_final;
+  plan_.swing_clearance_m = continuation.swing_clearance_m;
+  plan_.body_path_world = continuation.body_path_world;
+  phases_.resize(first_phase);
+  swings_.resize(at_stance);
+  appendPhases(robot, static_cast<size_t>(at_stance), t0);
+  return {};
 }
 
 double GaitSchedule::liftOff_s(int step) const { return phases_[swingPhase(step)].start_s; }

@@ -137,6 +137,89 @@ TEST(GaitSchedule, RetimingALateTouchdownDelaysEverythingAfterWithoutAJump) {
   EXPECT_LT(f.ankle_world.v.dot(f.n_world), 0.0);
 }
 
+/// The plan's stances from `from` on, as a plan of its own (what a replanner hands over).
+FootholdPlan tailOf(const FootholdPlan& plan, int from) {
+  FootholdPlan tail = plan;
+  tail.stances.erase(tail.stances.begin(), tail.stances.begin() + from);
+  tail.steps.erase(tail.steps.begin(), tail.steps.begin() + from);
+  return tail;
+}
+
+/// The plan's first `stances - 1` steps, ending standing in that stance.
+FootholdPlan headOf(const FootholdPlan& plan, int stances) {
+  FootholdPlan head = plan;
+  head.stances.resize(stances);
+  head.steps.resize(stances - 1);
+  head.T_world_base_final = head.stances.back().T_world_base;
+  return head;
+}
+
+TEST(GaitSchedule, ASpliceAheadKeepsThePhasesBeforeItAndMatchesTheWholePlansSchedule) {
+  const Scene scene = storedScene("wall");
+  const FootholdPlan plan = crawlOnScene(scene, {}, "near");
+  ASSERT_GE(plan.steps.size(), 6u);
+  const GaitConfig config;
+  const GaitSchedule whole(plan, referenceRobot(), config, scene.gravity_world, 1.0);
+  GaitSchedule spliced(headOf(plan, 4), referenceRobot(), config, scene.gravity_world, 1.0);
+  // A late touchdown of the first swing: the splice keeps it.
+  spliced.retimePhaseEnd(1, spliced.phases()[1].end_s + 0.2);
+  GaitSchedule whole_late = whole;
+  whole_late.retimePhaseEnd(1, whole_late.phases()[1].end_s + 0.2);
+  const double now = spliced.phases()[5].start_s + 0.01;  // in the swing of step 2
+  EXPECT_EQ(spliced.splice(tailOf(plan, 3), 3, referenceRobot(), now), "");
+  ASSERT_EQ(spliced.phases().size(), whole_late.phases().size());
+  for (size_t i = 0; i < spliced.phases().size(); ++i) {
+    EXPECT_NEAR(spliced.phases()[i].start_s, whole_late.phases()[i].start_s, 1e-9) << i;
+    EXPECT_NEAR(spliced.phases()[i].end_s, whole_late.phases()[i].end_s, 1e-9) << i;
+  }
+  for (double t = now; t < whole_late.endTime_s(); t += 0.05) {
+    EXPECT_TRUE(spliced.body(t).T_world_base.isApprox(whole_late.body(t).T_world_base, 1e-9)) << t;
+    for (Leg leg : kAllLegs) {
+      EXPECT_EQ(spliced.inStance(leg, t), whole_late.inStance(leg, t)) << t;
+      EXPECT_TRUE(
+          spliced.foot(leg, t).ankle_world.p.isApprox(whole_late.foot(leg, t).ankle_world.p, 1e-9))
+          << t;
+    }
+  }
+}
+
+TEST(GaitSchedule, ASpliceIsRefusedBehindTheRobotOrFromAnotherStance) {
+  const Scene scene = storedScene("wall");
+  const FootholdPlan plan = crawlOnScene(scene, {}, "near");
+  GaitSchedule schedule(plan, referenceRobot(), GaitConfig(), scene.gravity_world, 1.0);
+  const double in_step_3_shift = schedule.phases()[6].start_s + 0.01;
+  EXPECT_NE(schedule.splice(tailOf(plan, 3), 3, referenceRobot(), in_step_3_shift), "");
+  // Another stance's feet.
+  EXPECT_NE(schedule.splice(tailOf(plan, 4), 3, referenceRobot(), 1.0), "");
+  FootholdPlan moved = tailOf(plan, 3);
+  moved.stances.front().T_world_base.translation().x() += 0.05;
+  EXPECT_NE(schedule.splice(moved, 3, referenceRobot(), 1.0), "");
+  EXPECT_NE(schedule.splice(tailOf(plan, 3), 99, referenceRobot(), 1.0), "");
+  // Nothing changed.
+  EXPECT_EQ(schedule.plan().steps.size(), plan.steps.size());
+}
+
+TEST(GaitSchedule, StandingAtTheEndTheContinuationStartsNow) {
+  const Scene scene = storedScene("wall");
+  const FootholdPlan plan = crawlOnScene(scene, {}, "near");
+  GaitSchedule schedule(headOf(plan, 4), referenceRobot(), GaitConfig(), scene.gravity_world, 1.0);
+  ASSERT_EQ(schedule.phases().size(), 7u);
+  const double late = schedule.endTime_s() + 2.0;
+  EXPECT_TRUE(schedule.finished(late));
+  EXPECT_EQ(schedule.splice(tailOf(plan, 3), 3, referenceRobot(), late), "");
+  EXPECT_EQ(schedule.plan().steps.size(), plan.steps.size());
+  EXPECT_DOUBLE_EQ(schedule.phases()[6].start_s, late);
+  EXPECT_FALSE(schedule.finished(late));
+  // The body stands still until then, and moves on from where it stood.
+  const Eigen::Isometry3d& stood = plan.stances[3].T_world_base;
+  EXPECT_TRUE(schedule.body(late - 1.0).T_world_base.isApprox(stood, 1e-9));
+  EXPECT_TRUE(schedule.body(late).T_world_base.isApprox(stood, 1e-9));
+  EXPECT_GT(
+      (schedule.body(schedule.endTime_s()).T_world_base.translation() - stood.translation()).norm(),
+      0.1);
+  for (Leg leg : kAllLegs) EXPECT_TRUE(schedule.inStance(leg, late - 1.0));
+}
+
 TEST(GaitSchedule, SwingsTooFastForTheMotorsAreStretchedToTheirSpeedLimit) {
   // The wall crawl's 0.26 m steps in 0.12 s would need about 3 × the motors' 100 rpm.
   GaitConfig config;

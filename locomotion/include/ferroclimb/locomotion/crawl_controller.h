@@ -224,6 +224,13 @@ class CrawlController {
   const ControllerTelemetry& update(const RobotMeasurement& measurement,
                                     const HardwareStatus& status, RobotCommand* command,
                                     const BaseEstimate* base_state = nullptr);
+  /// Hands the controller a new plan from stance `at_stance` of the current one on, without
+  /// stopping (GaitSchedule::splice: the same footholds and body pose there; the steps before it
+  /// walk on as they are). Taken only at a step boundary that lies ahead — the shift of that
+  /// stance's step has not begun, and no magnet of it is being released — or when the robot
+  /// stands at the end of its plan (ControllerMode::kFinished, which it leaves). Refused while
+  /// holding. Returns why it was refused; empty when taken.
+  std::string replacePlan(const FootholdPlan& continuation, int at_stance);
   /// Puts the robot into the safe hold from outside (an operator's stop).
   void hold(HoldReason reason);
 

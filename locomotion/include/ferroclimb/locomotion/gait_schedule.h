@@ -10,6 +10,7 @@
 // (GaitConfig::ground_shift_into_swing).
 
 #include <Eigen/Geometry>
+#include <string>
 #include <vector>
 
 #include "ferroclimb/core/foothold_plan.h"
@@ -120,6 +121,18 @@ class GaitSchedule {
   /// later phase with it: a late or early touchdown, a held-back lift-off.
   void retimePhaseEnd(int phase, double end_s);
 
+  /// Hands over to another plan at a step boundary: `continuation` starts at stance `at_stance`
+  /// of this plan (the same four footholds and body pose, within kSpliceFootTolerance_m and
+  /// kSpliceAngleTolerance_rad) and replaces everything from there. The phases before that stance
+  /// keep their times; the continuation's start at the end of the swing that leads to the stance,
+  /// or, when the robot already stands in the last stance with its final shift done, at `now_s`
+  /// (the phases then leave a gap before it). Refused, with the reason, when the phase that starts
+  /// from `at_stance` has begun (other than such a finished final shift); empty when done.
+  std::string splice(const FootholdPlan& continuation, int at_stance, const RobotModel& robot,
+                     double now_s);
+  static constexpr double kSpliceFootTolerance_m = 0.01;
+  static constexpr double kSpliceAngleTolerance_rad = 0.05;
+
   /// The swing of plan step `step` (its curve, the pad's roll after it).
   const SwingTrajectory& swing(int step) const { return swings_.at(step); }
   /// Planned lift-off and touchdown of plan step `step` (the touchdown before the pad's roll).
@@ -130,11 +143,14 @@ class GaitSchedule {
 
  private:
   int swingPhase(int step) const { return 2 * step + 1; }
+  /// The phases of steps first_step.. and the final shift, from t (swings_ holds first_step).
+  void appendPhases(const RobotModel& robot, size_t first_step, double t);
   const PlanStance& stanceAt(int phase) const;
 
   FootholdPlan plan_;
   GaitConfig config_;
   double foot_length_m_ = 0.06;
+  double max_joint_speed_rad_s_ = 0.0;  ///< a swing's joints at most this fast
   Eigen::Vector3d up_world_ = Eigen::Vector3d::UnitZ();
   std::vector<GaitPhase> phases_;
   std::vector<SwingTrajectory> swings_;  ///< per step
