@@ -37,6 +37,7 @@ add_subdirectory(drivers)
 add_subdirectory(locomotion)
 add_subdirectory(sim)
 add_subdirectory(closed_loop)
+add_subdirectory(autonomy)
 add_subdirectory(apps)
 
 if(FERROCLIMB_BUILD_TESTS)

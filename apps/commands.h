@@ -23,5 +23,6 @@ void addRunCommand(CLI::App& app);
 void addPlanCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
 void addSimCommand(CLI::App& app);
+void addClimbCommand(CLI::App& app);
 
 }  // namespace ferroclimb::apps

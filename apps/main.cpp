@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
   ferroclimb::apps::addMapCommand(app);
   ferroclimb::apps::addPlanCommand(app);
   ferroclimb::apps::addSimCommand(app);
+  ferroclimb::apps::addClimbCommand(app);
   ferroclimb::apps::addBenchCommand(app);
   try {
     app.parse(argc, argv);

@@ -242,6 +242,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     const ControllerTelemetry& tel =
         controller.update(measurement, status, &command, use_truth ? &truth_state : nullptr);
     hardware.write(command);
+    if (options.observer != nullptr) options.observer->afterTick(truth, tel, controller);
     trackEstimate(truth, tel);
     if (tel.mpc_solved_this_tick) {
       result.mpc_solve_ms.push_back(tel.mpc_solve_ms);
@@ -314,9 +315,18 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
       // Keep simulating a while to show that the hold holds, then stop.
       if (truth.time_s - hold_since > 2.0) break;
     }
-    if (tel.mode == ControllerMode::kFinished) {
-      result.goal_reached = true;
+    if (tel.mode == ControllerMode::kFinished &&
+        (options.observer == nullptr || options.observer->finished())) {
+      result.goal_reached = options.observer == nullptr || options.observer->atGoal();
+      if (!result.goal_reached) result.failure = "stopped short of the goal";
       break;
+    }
+    if (options.observer != nullptr) {
+      const std::string why = options.observer->stopReason();
+      if (!why.empty()) {
+        result.failure = why;
+        break;
+      }
     }
   }
   if (options.progress) std::fprintf(stderr, "\n");

@@ -13,6 +13,7 @@
 
 namespace ferroclimb {
 
+using mapping_detail::aabbOverlapsObb;
 using mapping_detail::MapState;
 using mapping_detail::SurfaceNode;
 using mapping_detail::SurfaceOcTree;
@@ -186,28 +187,6 @@ OcTreeKey childKey(const OcTreeKey& kmin, unsigned depth, unsigned i) {
   if (i & 2) k[1] += half;
   if (i & 4) k[2] += half;
   return k;
-}
-
-/// Separating-axis test of an axis-aligned box (centre m, half sizes h) against an oriented box
-/// (centre c, unit axes A as columns, half sizes e). Touching counts as overlap.
-bool aabbOverlapsObb(const Eigen::Vector3d& m, const Eigen::Vector3d& h, const Eigen::Vector3d& c,
-                     const Eigen::Matrix3d& A, const Eigen::Vector3d& e,
-                     const Eigen::Matrix3d& absA) {
-  const Eigen::Vector3d t = c - m;
-  for (int i = 0; i < 3; ++i)
-    if (std::abs(t[i]) > h[i] + absA.row(i).dot(e)) return false;
-  for (int j = 0; j < 3; ++j)
-    if (std::abs(t.dot(A.col(j))) > absA.col(j).dot(h) + e[j]) return false;
-  for (int i = 0; i < 3; ++i) {
-    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
-    for (int j = 0; j < 3; ++j) {
-      const int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
-      const double ra = h[i1] * absA(i2, j) + h[i2] * absA(i1, j);
-      const double rb = e[j1] * absA(i, j2) + e[j2] * absA(i, j1);
-      if (std::abs(t[i2] * A(i1, j) - t[i1] * A(i2, j)) > ra + rb) return false;
-    }
-  }
-  return true;
 }
 
 }  // namespace
@@ -416,9 +395,18 @@ bool SurfaceMap::segmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
     const Eigen::Vector3d q = a + t * d;
     OcTreeKey next;
     if (!mapping_detail::keyOf(q, inv_res, next)) return unknown_free;
-    // Make sure the walk moves on even when rounding puts q back into the cell.
+    // Make sure the walk moves on even when rounding puts q back into the cell: the next cell is
+    // across the exit face, and along the other axes within this cell's extent (q lies on the
+    // face). Where the segment crosses an edge, two axes exit at the same t; rounding q back
+    // across the other one made the walk swap between the two cells beside the edge until its
+    // guard gave up (and answered "not free").
     const int step = d[exit_axis] > 0 ? cell_lo[exit_axis] + size : cell_lo[exit_axis] - 1;
     if (step < 0 || step > 65535) return unknown_free;
+    for (int i = 0; i < 3; ++i) {
+      if (i == exit_axis) continue;
+      next[i] = static_cast<octomap::key_type>(
+          std::clamp<int>(next[i], cell_lo[i], cell_lo[i] + size - 1));
+    }
     next[exit_axis] = static_cast<octomap::key_type>(step);
     key = next;
   }

@@ -59,6 +59,28 @@ inline bool keyOf(const Eigen::Vector3d& p, double inv_resolution, octomap::OcTr
   return true;
 }
 
+/// Separating-axis test of an axis-aligned box (centre m, half sizes h) against an oriented box
+/// (centre c, unit axes A as columns, half sizes e). Touching counts as overlap.
+inline bool aabbOverlapsObb(const Eigen::Vector3d& m, const Eigen::Vector3d& h,
+                            const Eigen::Vector3d& c, const Eigen::Matrix3d& A,
+                            const Eigen::Vector3d& e, const Eigen::Matrix3d& absA) {
+  const Eigen::Vector3d t = c - m;
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(t[i]) > h[i] + absA.row(i).dot(e)) return false;
+  for (int j = 0; j < 3; ++j)
+    if (std::abs(t.dot(A.col(j))) > absA.col(j).dot(h) + e[j]) return false;
+  for (int i = 0; i < 3; ++i) {
+    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+    for (int j = 0; j < 3; ++j) {
+      const int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+      const double ra = h[i1] * absA(i2, j) + h[i2] * absA(i1, j);
+      const double rb = e[j1] * absA(i, j2) + e[j2] * absA(i, j1);
+      if (std::abs(t[i2] * A(i1, j) - t[i1] * A(i2, j)) > ra + rb) return false;
+    }
+  }
+  return true;
+}
+
 struct MapState {
   explicit MapState(const SurfaceMapConfig& c);
   ~MapState();

@@ -18,6 +18,26 @@ namespace ferroclimb {
 
 struct Scene;
 class RobotModel;
+struct SimTruth;
+class CrawlController;
+struct ControllerTelemetry;
+
+/// What the robot runs beside its controller in the loop (the autonomy loop of `ferroclimb
+/// climb`: camera, map, replanning): called after every controller tick, before the physics
+/// step, with the simulator's truth of the state that tick read (to render sensors from), the
+/// tick's telemetry and the controller (to hand it plans).
+class SimRunObserver {
+ public:
+  virtual ~SimRunObserver() = default;
+  virtual void afterTick(const SimTruth& truth, const ControllerTelemetry& telemetry,
+                         CrawlController& controller) = 0;
+  /// Asked when the controller stands at the end of its plan: true ends the run, at the goal or
+  /// not as atGoal() says; false keeps it standing (a new plan is coming).
+  virtual bool finished() const = 0;
+  virtual bool atGoal() const = 0;
+  /// Asked every tick: non-empty ends the run as a failure with this reason (no way on).
+  virtual std::string stopReason() const { return {}; }
+};
 
 enum class ControllerKind { kMpc, kIk };
 const char* toString(ControllerKind kind);
@@ -67,6 +87,9 @@ struct SimRunOptions {
   /// The controller's slip threshold (CrawlControllerConfig::slip_threshold_m); absent: its
   /// default. Tests set it out of reach to show what the slip detection prevents.
   std::optional<double> slip_threshold_m;
+  /// Runs beside the controller (not owned; outlives the run). With an observer the run ends at
+  /// the end of the plan only when the observer says so.
+  SimRunObserver* observer = nullptr;
 };
 
 /// One foot at one recorded instant, from the simulation's ground truth.

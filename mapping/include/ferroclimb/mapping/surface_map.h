@@ -212,6 +212,23 @@ class SurfaceMap {
                              const PlaneSegmentation& seg, const std::vector<double>& plane_quality,
                              const CameraInfo& camera);
 
+  /// The robot's own volume: nothing of the structure can be where the robot is. Every voxel
+  /// that overlaps the oriented box (centre and axes T_world_box, full extents size_m; as
+  /// boxFree() tests) is set free (its occupancy at the clamping minimum, any surface in it
+  /// forgotten). Returns the number of voxels set.
+  int markFree(const Eigen::Isometry3d& T_world_box, const Eigen::Vector3d& size_m);
+
+  /// Surface known from contact rather than from a frame: the plane through `feet_world` (the
+  /// pads the robot stands on; normal n_world, out of the steel), inside the convex hull of the
+  /// feet grown by margin_m, inserted as surface voxels of adhesion quality `quality` where no
+  /// frame has seen anything, on the map plane that agrees with it (as frames associate; else a
+  /// new plane); unknown space above it up to free_height_m is set free (the robot stands over
+  /// it). Feet farther than plane_offset_tolerance_m from one plane (a corner stance) insert
+  /// nothing. Returns the surface voxels inserted.
+  int integrateSupport(const std::vector<Eigen::Vector3d>& feet_world,
+                       const Eigen::Vector3d& n_world, double quality, double margin_m,
+                       double free_height_m);
+
   // --- queries (const, thread-safe among themselves) ---
 
   /// Surface voxels whose centre lies in `region_world` with quality >= min_quality, appended to
