@@ -90,6 +90,12 @@ struct ClimbAgent::Impl {
   bool goal_segment_handed = false;
   int goal_segment_end_stance = -1;
   int hand_overs = 0;
+  // Looking (a failed plan while standing): the body tilts nose-up to see farther, frames are
+  // taken, it tilts back. kNone, tilting, looking, returning.
+  enum class Look { kNone, kTilting, kLooking, kReturning } look = Look::kNone;
+  int looked_from = -1;  ///< the stance a look was made from (one look per stance)
+  Eigen::Isometry3d look_from_pose = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d look_pose = Eigen::Isometry3d::Identity();
   std::string stop;
 
   void markRobotFree() {
@@ -194,10 +200,18 @@ struct ClimbAgent::Impl {
     }
     std::sort(candidates.begin(), candidates.end(),
               [](const Candidate& a, const Candidate& b) { return a.to_goal < b.to_goal; });
+    // Checked nearest to the goal first, but spread over the whole list when it is longer than
+    // the checks allow (the nearest ones often lie deep in what the legs cannot reach yet).
+    if (static_cast<int>(candidates.size()) > config.max_target_checks) {
+      std::vector<Candidate> spread;
+      const double stride = static_cast<double>(candidates.size()) / config.max_target_checks;
+      for (int i = 0; i < config.max_target_checks; ++i)
+        spread.push_back(candidates[static_cast<size_t>(i * stride)]);
+      candidates.swap(spread);
+    }
     std::vector<Eigen::Vector3d> out, checked;
     const double check_spacing = 0.5 * config.target_spacing_m;
     for (const Candidate& c : candidates) {
-      if (static_cast<int>(checked.size()) >= config.max_target_checks) break;
       bool spaced = true;
       for (const Eigen::Vector3d& o : out)
         spaced = spaced && (o - c.body).norm() >= config.target_spacing_m;
@@ -264,6 +278,9 @@ struct ClimbAgent::Impl {
       targets.push_back(t);
     PlanResult found;
     bool ok = false;
+    // The best partial sequence of a plan that did not reach its target (the planner checked
+    // every step of it): walked when nothing reaches a target, as far as a segment goes.
+    PlanResult partial;
     for (size_t i = 0; i < targets.size() && !ok; ++i) {
       request.goal_position_world = targets[i];
       request.goal_normal_world = normals[i];
@@ -277,14 +294,24 @@ struct ClimbAgent::Impl {
       if (result.status == PlanStatus::kFound) {
         found = std::move(result);
         ok = true;
+      } else if ((result.status == PlanStatus::kNoPath || result.status == PlanStatus::kTimeout) &&
+                 result.plan.consistencyError().empty() &&
+                 result.plan.steps.size() > partial.plan.steps.size()) {
+        partial = std::move(result);
       }
+    }
+    if (!ok && static_cast<int>(partial.plan.steps.size()) >= config.min_partial_steps) {
+      found = std::move(partial);
+      record.to_goal = false;
+      record.partial = true;
+      ok = true;
     }
     if (targets.empty()) record.status = "no_target";
     if (ok) {
       FootholdPlan& p = found.plan;
       record.steps = static_cast<int>(p.steps.size());
       const int whole_limit = config.segment_steps + 2;
-      pending_to_goal_end = record.to_goal && record.steps <= whole_limit;
+      pending_to_goal_end = record.to_goal && !record.partial && record.steps <= whole_limit;
       if (!pending_to_goal_end) {
         const int keep = std::min<int>(config.segment_steps, p.steps.size());
         p.steps.resize(keep);
@@ -299,7 +326,8 @@ struct ClimbAgent::Impl {
     }
     if (pending) {
       failed_plans = 0;
-    } else {
+    } else if (tel.mode == ControllerMode::kFinished) {
+      // Only a robot that stands counts its failed plans (walking, it sees more on the way).
       ++failed_plans;
       if (failed_plans >= config.max_failed_plans) {
         stop = "no_path: " + std::to_string(failed_plans) +
@@ -316,6 +344,91 @@ struct ClimbAgent::Impl {
     busy_until_s = t + cpu;
     ready_s = t + cpu;
     frames_since_plan = 0;
+  }
+
+  /// A plan without steps whose final shift takes the body from `from` to `to` over the current
+  /// last stance's feet.
+  FootholdPlan standingShift(const PlanStance& stance, const Eigen::Isometry3d& from,
+                             const Eigen::Isometry3d& to) const {
+    FootholdPlan p;
+    PlanStance s = stance;
+    s.T_world_base = from;
+    p.stances.push_back(s);
+    p.T_world_base_final = to;
+    return p;
+  }
+
+  /// The body tilted nose-up (about its lateral axis, raised a little) so that the camera looks
+  /// farther along and off the surface, as far as every leg still reaches its foot within its
+  /// planning limits and the body stays free; nullopt if no tilt is.
+  std::optional<Eigen::Isometry3d> lookPose(const PlanStance& stance,
+                                            const Eigen::Isometry3d& T0) const {
+    for (double tilt : config.look_tilts_rad) {
+      Eigen::Isometry3d T = T0;
+      T.linear() =
+          T0.linear() * Eigen::AngleAxisd(-tilt, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      T.translation() += config.look_raise_m * T0.linear().col(2);
+      bool ok = map.boxFree(
+          T, robot.bodySize_m() + Eigen::Vector3d::Constant(2.0 * config.planner.body_clearance_m));
+      const Eigen::Isometry3d T_base_world = T.inverse();
+      for (Leg leg : kAllLegs) {
+        const Foothold& f = stance.feet[index(leg)];
+        const IkResult ik =
+            robot.leg(leg).inverseFoot(T_base_world * f.p_world, T_base_world.linear() * f.n_world);
+        ok = ok && ik.status == IkStatus::kOk && robot.leg(leg).withinPlanningLimits(ik.q);
+      }
+      if (ok) return T;
+    }
+    return std::nullopt;
+  }
+
+  /// Drives a look: started when a plan failed while standing, ended standing where it began.
+  /// Returns true while it runs (no planning meanwhile).
+  bool stepLook(double t, const ControllerTelemetry& tel, CrawlController& controller) {
+    const bool standing = tel.mode == ControllerMode::kFinished;
+    const FootholdPlan& current = controller.schedule().plan();
+    switch (look) {
+      case Look::kNone:
+        return false;
+      case Look::kTilting:
+        if (standing) {
+          look = Look::kLooking;
+          frames_since_plan = 0;
+        }
+        return true;
+      case Look::kLooking:
+        if (frames_since_plan < std::max(1, config.look_frames)) return true;
+        if (controller
+                .replacePlan(standingShift(current.stances.back(), look_pose, look_from_pose),
+                             static_cast<int>(current.stances.size()) - 1)
+                .empty()) {
+          look = Look::kReturning;
+        }
+        return true;
+      case Look::kReturning:
+        if (!standing) return true;
+        look = Look::kNone;
+        (void)t;
+        return false;
+    }
+    return false;
+  }
+
+  void startLook(double t, CrawlController& controller) {
+    const FootholdPlan& current = controller.schedule().plan();
+    const int last = static_cast<int>(current.stances.size()) - 1;
+    if (looked_from == last) return;
+    looked_from = last;
+    const Eigen::Isometry3d T0 = controller.schedule().body(t).T_world_base;
+    const std::optional<Eigen::Isometry3d> T = lookPose(current.stances.back(), T0);
+    if (!T) return;
+    if (!controller.replacePlan(standingShift(current.stances.back(), T0, *T), last).empty())
+      return;
+    look_from_pose = T0;
+    look_pose = *T;
+    look = Look::kTilting;
+    ++stats.looks;
+    --failed_plans;  // the plan that found nothing is tried again after the look
   }
 
   void handOver(double t, CrawlController& controller) {
@@ -380,12 +493,16 @@ void ClimbAgent::tick(double t_s, const ControllerTelemetry& tel, CrawlControlle
   if (tel.mode == ControllerMode::kHolding || !d.stop.empty()) return;
   if (d.pending && t_s >= d.ready_s) d.handOver(t_s, controller);
   if (d.pending || d.goal_segment_handed || t_s < d.busy_until_s) return;
+  if (d.stepLook(t_s, tel, controller)) return;
   const int last = static_cast<int>(controller.schedule().plan().stances.size()) - 1;
   const bool standing = tel.mode == ControllerMode::kFinished;
   const int left = last - tel.steps_completed;
   const bool due = d.planned_from != last && (standing || left <= d.config.replan_steps_left) &&
                    d.stats.frames >= d.config.look_frames && d.frames_since_plan >= 1;
-  if (due) d.plan(t_s, tel, controller);
+  if (!due) return;
+  d.plan(t_s, tel, controller);
+  // Nothing to walk and standing: look farther before trying again.
+  if (!d.pending && d.stop.empty() && standing) d.startLook(t_s, controller);
 }
 
 bool ClimbAgent::goalSegmentWalked(const CrawlController& controller) const {

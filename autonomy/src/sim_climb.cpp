@@ -14,8 +14,8 @@
 namespace ferroclimb {
 namespace {
 
-/// Every n-th pixel's noise-free surface point goes into the map's evaluation (coverage of what
-/// the frames saw).
+/// Every n-th returned pixel's noise-free surface point goes into the map's evaluation
+/// (coverage of what the frames saw).
 constexpr int kTruthPixelStride = 8;
 
 /// The agent in runSimulation's loop: renders the camera from the simulated robot's true pose when
@@ -68,8 +68,11 @@ class ClimbObserver : public SimRunObserver {
     const CameraInfo& info = camera_.info();
     for (int v = 0; v < image.height; v += kTruthPixelStride) {
       for (int u = 0; u < image.width; u += kTruthPixelStride) {
+        // What the camera returned (a dropped pixel was not seen), at its true depth.
+        const pcl::PointXYZ& seen = image.cloud_camera.at(u, v);
         const float z = image.trueDepth(u, v);
-        if (!std::isfinite(z) || z > options_.agent.map.max_range_m) continue;
+        if (!std::isfinite(seen.z) || !std::isfinite(z) || z > options_.agent.map.max_range_m)
+          continue;
         const Eigen::Vector3d p((u - info.cx) / info.fx * z, (v - info.cy) / info.fy * z, z);
         observed_truth_.push_back(T_world_camera * p);
       }

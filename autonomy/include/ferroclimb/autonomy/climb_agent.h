@@ -27,6 +27,7 @@
 
 #include <Eigen/Geometry>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -66,11 +67,19 @@ struct ClimbAgentConfig {
   /// Intermediate targets this much closer to the goal than the body at least.
   double min_progress_m = 0.1;
   /// Intermediate targets tried per planning job (the best ones, this far apart at least).
-  int targets_per_plan = 3;
+  int targets_per_plan = 2;
   double target_spacing_m = 0.15;
   /// Candidate targets checked for a valid body state per planning job, at most.
   int max_target_checks = 60;
   int max_failed_plans = 6;
+  /// A partial sequence (a plan that stopped short of its target) is walked when it has at
+  /// least this many steps and no plan reached a target.
+  int min_partial_steps = 2;
+  /// Looking farther: when a plan finds nothing while the robot stands, the body tilts nose-up by
+  /// the first of these angles every leg still reaches (within its planning limits), raised by
+  /// look_raise_m, takes look_frames frames and tilts back; once per stance.
+  std::vector<double> look_tilts_rad = {0.6, 0.5, 0.4, 0.3, 0.2};
+  double look_raise_m = 0.02;
   /// The robot's own volume is set free in the map with this margin around the body and links.
   double self_margin_m = 0.01;
   /// The contact-known support: the feet's hull grown by this.
@@ -82,7 +91,16 @@ struct ClimbAgentConfig {
   /// horizon) nor, at grazing incidence, much of the space just above the surface ahead; an
   /// obstacle standing on a surface ahead shows its face to the camera and counts as occupied.
   SurfaceMapConfig map = climbMapConfig();
-  FootholdPlannerConfig planner;
+  /// The planner: as FootholdPlannerConfig, with the receding horizon's smaller budgets (a
+  /// segment goes at most horizon_m; a replan should take well under a second).
+  FootholdPlannerConfig planner = climbPlannerConfig();
+
+  static FootholdPlannerConfig climbPlannerConfig() {
+    FootholdPlannerConfig c;
+    c.max_body_paths = 3;
+    c.time_budget_s = 1.5;
+    return c;
+  }
 
   static SurfaceMapConfig climbMapConfig() {
     SurfaceMapConfig c;
@@ -99,6 +117,8 @@ struct ClimbPlanRecord {
   bool to_goal = false;
   std::string status;   ///< the planner's status of the plan taken, or of the last one tried
   std::string message;  ///< the planner's reason when it found none
+  /// No plan reached a target: the longest partial sequence was taken (its steps checked).
+  bool partial = false;
   int targets_tried = 0;
   int steps = 0;        ///< steps of the plan found (0 if none)
   int handed_over = 0;  ///< steps of it handed to the controller (0 until handed over)
@@ -113,6 +133,7 @@ struct ClimbAgentStats {
   std::vector<double> planning_ms;  ///< per planning job (all its targets)
   std::vector<ClimbPlanRecord> plans;
   int replans = 0;  ///< plans handed over after the first
+  int looks = 0;    ///< tilts to look farther
   int support_voxels = 0;
 };
 

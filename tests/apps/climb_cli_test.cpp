@@ -1,0 +1,87 @@
+// `ferroclimb climb`: an autonomous climb from an empty map — the robot's camera, map, receding-
+// horizon planning and MPC in one loop — writes report.json with the ARCHITECTURE.md keys and its
+// pictures; a goal it cannot reach ends with a clear status and never a fall (exit 1); bad input
+// exits 2 naming it and leaves nothing behind.
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "common/program_test.h"
+
+namespace ferroclimb::test {
+namespace {
+
+class ClimbCli : public ProgramTest {};
+
+TEST_F(ClimbCli, ClimbsTheWallFromAnEmptyMapAndWritesTheReportAndPictures) {
+  const Result r = run("climb --scene wall --goal near --time-limit 40 --out " + path("out"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(read(path("out/report.json")));
+  for (const char* key : {"success", "reached_goal", "fell", "holds", "sim_time_s", "path_length_m",
+                          "steps", "replans", "frames", "transitions", "timing_ms",
+                          "real_time_factor", "sim_compute_s", "estimate", "map"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_TRUE(j["reached_goal"].get<bool>());
+  EXPECT_EQ(j["status"], "goal");
+  EXPECT_FALSE(j["fell"].get<bool>());
+  EXPECT_EQ(j["state"], "estimated");
+  // It looked before it stepped, planned on what it saw, and its compute fits one core.
+  EXPECT_GE(j["frames"].get<int>(), 2);
+  EXPECT_GE(j["plans"].size(), 1u);
+  EXPECT_GT(j["steps"].get<int>(), 3);
+  EXPECT_GT(j["path_length_m"].get<double>(), 0.4);
+  EXPECT_GT(j["real_time_factor"].get<double>(), 0.0);
+  EXPECT_LT(j["real_time_factor"].get<double>(), 1.0);
+  for (const char* stage : {"perception", "mapping", "planning", "mpc"}) {
+    EXPECT_GT(j["timing_ms"][stage]["count"].get<int>(), 0) << stage;
+    EXPECT_GT(j["timing_ms"][stage]["median"].get<double>(), 0.0) << stage;
+  }
+  // The map it built lies on the true wall.
+  EXPECT_GT(j["map"]["precision"].get<double>(), 0.95);
+  EXPECT_GT(j["map"]["coverage"].get<double>(), 0.9);
+  EXPECT_LT(j["estimate"]["position_error_max_m"].get<double>(), 0.05);
+  for (const char* f : {"map.png", "climb_net.png", "contact_forces.png", "body_trajectory.png"}) {
+    EXPECT_GT(pngSize(path(std::string("out/") + f)).first, 0) << f;
+  }
+  EXPECT_NE(r.out.find("report.json"), std::string::npos);
+}
+
+TEST_F(ClimbCli, AGoalItCannotReachEndsWithAClearStatusAndNotAFall) {
+  // The wall with a goal 1 m out in the air in front of it: no surface is ever seen there.
+  std::ifstream in(std::string(FERROCLIMB_SOURCE_DIR) + "/datasets/scenes/wall.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string yaml = text.str();
+  const std::string goals = "goals:\n";
+  const size_t at = yaml.find(goals);
+  ASSERT_NE(at, std::string::npos);
+  yaml.insert(at + goals.size(),
+              "  in_the_air:\n    base_position: [-1.2, 0.0, 1.6]\n    base_normal: [-1.0, 0.0, "
+              "0.0]\n    tolerance_m: 0.1\n");
+  write(path("air.yaml"), yaml);
+  const Result r = run("climb --scene " + path("air.yaml") +
+                       " --goal in_the_air --time-limit 40 --quiet --out " + path("out"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const auto j = nlohmann::json::parse(read(path("out/report.json")));
+  EXPECT_FALSE(j["fell"].get<bool>());
+  EXPECT_FALSE(j["reached_goal"].get<bool>());
+  const std::string status = j["status"];
+  EXPECT_TRUE(status == "no_path" || status == "hold") << status << ": " << j["reason"];
+  EXPECT_NE(r.err.find(status), std::string::npos) << r.err;
+}
+
+TEST_F(ClimbCli, BadInputExitsTwoAndLeavesNothing) {
+  expectBadInput("climb --scene " + path("missing.yaml") + " --out " + path("out"), "missing.yaml");
+  expectBadInput("climb --scene wall --goal nowhere --out " + path("out"), "nowhere");
+  expectBadInput("climb --scene wall --time-limit -5 --out " + path("out"), "--time-limit");
+  expectBadInput("climb --scene wall --time-limit nan --out " + path("out"), "--time-limit");
+  expectBadInput("climb --scene wall --state legs --out " + path("out"), "--state");
+  expectNothingNamed("out");
+}
+
+}  // namespace
+}  // namespace ferroclimb::test
