@@ -363,6 +363,7 @@ struct ClimbAgent::Impl {
   /// planning limits and the body stays free; nullopt if no tilt is.
   std::optional<Eigen::Isometry3d> lookPose(const PlanStance& stance,
                                             const Eigen::Isometry3d& T0) const {
+    const FootholdPlanner planner(robot, map, config.planner);
     for (double tilt : config.look_tilts_rad) {
       Eigen::Isometry3d T = T0;
       T.linear() =
@@ -377,6 +378,11 @@ struct ClimbAgent::Impl {
             robot.leg(leg).inverseFoot(T_base_world * f.p_world, T_base_world.linear() * f.n_world);
         ok = ok && ik.status == IkStatus::kOk && robot.leg(leg).withinPlanningLimits(ik.q);
       }
+      // The legs and the body clear of what the map holds (and of the seen planes' continuations),
+      // as a stance of the plan is.
+      PlanStance tilted = stance;
+      tilted.T_world_base = T;
+      ok = ok && planner.stanceProblem(tilted, gravity).empty();
       if (ok) return T;
     }
     return std::nullopt;

@@ -255,6 +255,13 @@ std::string FootholdPlanner::bodyStateProblem(const Eigen::Vector3d& p_world, do
   return impl_->bodyStateProblem(p_world, psi);
 }
 
+std::string FootholdPlanner::stanceProblem(const PlanStance& stance,
+                                           const Eigen::Vector3d& gravity_world) const {
+  const planner_detail::StanceEvaluation e =
+      impl_->world.evaluateStart(stance, gravity_world, impl_->stability);
+  return e.ok ? std::string() : (e.reason.empty() ? toString(e.failure) : e.reason);
+}
+
 double FootholdPlanner::heading(const Eigen::Matrix3d& R_world_base) {
   return headingIn(R_world_base, HeadingReference{});
 }

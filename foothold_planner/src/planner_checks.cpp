@@ -38,6 +38,65 @@ MapWorld::MapWorld(const RobotModel& robot, const SurfaceMap& map,
           Eigen::Vector3d(v.surface_point_world - h * t2)})
       surface_points_[cellOf(p)].push_back(p);
   }
+  if (config.collision_plane_extension_m > 0.0) extendPlanes(config.collision_plane_extension_m);
+}
+
+namespace {
+
+/// Distance from q to the polygon's outline and whether q lies inside it (even-odd rule).
+double outlineDistance(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& q,
+                       bool* inside) {
+  double best = std::numeric_limits<double>::infinity();
+  bool in = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d& a = poly[j];
+    const Eigen::Vector2d& b = poly[i];
+    if ((b.y() > q.y()) != (a.y() > q.y()) &&
+        q.x() < (a.x() - b.x()) * (q.y() - b.y()) / (a.y() - b.y()) + b.x()) {
+      in = !in;
+    }
+    const Eigen::Vector2d ab = b - a;
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0.0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (q - (a + t * ab)).norm());
+  }
+  *inside = in;
+  return best;
+}
+
+}  // namespace
+
+void MapWorld::extendPlanes(double extension_m) {
+  // Every planar patch continues beyond its seen outline, up to extension_m, wherever the map has
+  // not seen the space its plane passes through: there it is an obstacle to the legs and the body
+  // (never a foothold; those come from the map's surface voxels).
+  const double step = map_.resolution();
+  for (const SurfacePatch& patch : map_.extractPatches()) {
+    if (patch.boundary_world.size() < 3) continue;
+    const Eigen::Vector3d n = patch.n_world.normalized();
+    const Eigen::Vector3d u = n.unitOrthogonal();
+    const Eigen::Vector3d v = n.cross(u);
+    const Eigen::Vector3d o = patch.centroid_world - (n.dot(patch.centroid_world) + patch.d) * n;
+    std::vector<Eigen::Vector2d> outline;
+    Eigen::AlignedBox2d box;
+    for (const Eigen::Vector3d& p : patch.boundary_world) {
+      outline.emplace_back(u.dot(p - o), v.dot(p - o));
+      box.extend(outline.back());
+    }
+    box.min().array() -= extension_m;
+    box.max().array() += extension_m;
+    for (double a = box.min().x(); a <= box.max().x(); a += step) {
+      for (double b = box.min().y(); b <= box.max().y(); b += step) {
+        bool inside = false;
+        const double d = outlineDistance(outline, Eigen::Vector2d(a, b), &inside);
+        if (inside || d > extension_m) continue;
+        const Eigen::Vector3d p = o + a * u + b * v;
+        if (map_.occupancy(p) != SurfaceMap::Occupancy::kUnknown) continue;
+        surface_points_[cellOf(p)].push_back(p);
+        extension_points_ = true;
+      }
+    }
+  }
 }
 
 Eigen::Vector3i MapWorld::cellOf(const Eigen::Vector3d& p) const {
@@ -199,8 +258,18 @@ bool MapWorld::liftReachable(const Eigen::Isometry3d& T, Leg leg, const Foothold
 }
 
 bool MapWorld::bodyFree(const Eigen::Isometry3d& T) const {
-  return map_.boxFree(
-      T, robot_.bodySize_m() + Eigen::Vector3d::Constant(2 * config_.body_clearance_m));
+  const Eigen::Vector3d size =
+      robot_.bodySize_m() + Eigen::Vector3d::Constant(2 * config_.body_clearance_m);
+  if (!map_.boxFree(T, size)) return false;
+  if (!extension_points_) return true;
+  // The seen planes' continuations (extendPlanes) are not in the map: test the box against them.
+  const Eigen::Vector3d half = 0.5 * size;
+  const Eigen::Vector3d extent = T.linear().cwiseAbs() * half;
+  const Eigen::Vector3d c = T.translation();
+  return surfacePointsClear(c - extent, c + extent, [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d local = T.linear().transpose() * (p - c);
+    return (local.cwiseAbs().array() <= half.array()).all();
+  });
 }
 
 StanceEvaluation MapWorld::evaluateStance(const PlanStance& stance,

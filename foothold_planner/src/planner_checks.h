@@ -109,9 +109,14 @@ class MapWorld {
   /// The capsule a-b of this radius clear of surface_points_.
   bool pointsClear(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius_m) const;
 
+  /// Adds the seen planes' continuations into unseen space to surface_points_
+  /// (FootholdPlannerConfig::collision_plane_extension_m).
+  void extendPlanes(double extension_m);
+
   const RobotModel& robot_;
   const SurfaceMap& map_;
   const FootholdPlannerConfig& config_;
+  bool extension_points_ = false;  ///< surface_points_ holds some of extendPlanes()'s
   std::unordered_map<Eigen::Vector3i, std::vector<Eigen::Vector3d>, CellKeyHash> surface_points_;
 };
 

@@ -92,13 +92,16 @@ struct ClimbAgentConfig {
   /// obstacle standing on a surface ahead shows its face to the camera and counts as occupied.
   SurfaceMapConfig map = climbMapConfig();
   /// The planner: as FootholdPlannerConfig, with the receding horizon's smaller budgets (a
-  /// segment goes at most horizon_m; a replan should take well under a second).
+  /// segment goes at most horizon_m; a replan should take well under a second), and seen planes
+  /// continued 0.3 m into unseen space for the legs' and the body's collision tests (unseen space
+  /// is otherwise free, above).
   FootholdPlannerConfig planner = climbPlannerConfig();
 
   static FootholdPlannerConfig climbPlannerConfig() {
     FootholdPlannerConfig c;
     c.max_body_paths = 3;
     c.time_budget_s = 1.5;
+    c.collision_plane_extension_m = 0.3;
     return c;
   }
 

@@ -77,6 +77,11 @@ struct FootholdPlannerConfig {
   double heading_window_rad = 0.6;
   double normal_blend_radius_m = 0.45;
   double body_clearance_m = 0.01;
+  /// Seen planar patches continue this far beyond their seen outline, wherever the map has not
+  /// seen the space their plane passes through, for the legs' and the body's collision tests
+  /// (never as footholds). 0: off. For maps whose unseen space counts as free (the autonomy
+  /// loop's): a ceiling the camera has seen only near the corner is still in a knee's way beyond.
+  double collision_plane_extension_m = 0.0;
   /// Body path states keep the base within this distance of the nearest surface patch: a path
   /// that cuts a concave corner far from both surfaces leaves the feet at the edge of their reach
   /// and turns the body normal abruptly where the two surfaces' weights cross.
@@ -233,6 +238,10 @@ class FootholdPlanner {
   std::optional<Eigen::Isometry3d> bodyPose(const Eigen::Vector3d& p_world, double psi) const;
   /// Why the body path state (p, ψ) is not valid (see step 1 above); empty when it is.
   std::string bodyStateProblem(const Eigen::Vector3d& p_world, double psi) const;
+  /// Why the robot cannot stand in `stance` as given (its body pose and four feet): the legs' IK
+  /// within their planning limits and ankle tilts, the legs and the body free, the support
+  /// holding under gravity (as the plan's start is checked); empty when it can.
+  std::string stanceProblem(const PlanStance& stance, const Eigen::Vector3d& gravity_world) const;
   /// Heading ψ of a body orientation (inverse of bodyPose() for its z axis).
   static double heading(const Eigen::Matrix3d& R_world_base);
 
