@@ -69,6 +69,11 @@ nlohmann::json climbReport(const ClimbResult& r, const std::string& scene_file) 
                      {"handed_over_s", p.handed_over_s}});
   }
   const nlohmann::json walk = simReportJson(w, scene_file);
+  nlohmann::json issues = nlohmann::json::array();
+  for (const PlanIssue& i : r.walked_check.issues) {
+    if (issues.size() >= 10) break;
+    issues.push_back({{"step", i.step}, {"what", i.what}});
+  }
   return {{"success", r.success},
           {"reached_goal", r.reached_goal},
           {"status", r.status},
@@ -104,6 +109,12 @@ nlohmann::json climbReport(const ClimbResult& r, const std::string& scene_file) 
             {"support_voxels_from_contact", r.agent.support_voxels}}},
           {"estimate", walk["estimate"]},
           {"plans", plans},
+          {"walked_check",
+           {{"ok", r.walked_check.ok},
+            {"summary", r.walked_check.summary()},
+            {"issues", issues},
+            {"min_stability_margin", r.walked_check.min_stability_margin},
+            {"min_adhesion_margin", r.walked_check.min_adhesion_margin}}},
           {"walk", walk}};
 }
 

@@ -181,6 +181,15 @@ ClimbResult runClimb(const Scene& scene, const RobotModel& robot, const ClimbOpt
   }
   result.success = result.status == "goal";
 
+  {
+    FootholdPlan walked = result.executed;
+    // The steps walked and the one under way when the run ended.
+    const int reached = std::min<int>(result.steps + 1, walked.steps.size());
+    walked.steps.resize(reached);
+    walked.stances.resize(reached + 1);
+    walked.T_world_base_final = walked.stances.back().T_world_base;
+    result.walked_check = checkPlan(mesh, robot, walked, std::nullopt);
+  }
   // Transitions of what was walked, timed by the schedule the controller ran.
   const std::vector<GaitPhase>& phases = observer.phases();
   for (const PlanTransition& tr : planTransitions(result.executed)) {

@@ -44,6 +44,8 @@ TEST_F(ClimbCli, ClimbsTheWallFromAnEmptyMapAndWritesTheReportAndPictures) {
   EXPECT_GT(j["map"]["precision"].get<double>(), 0.95);
   EXPECT_GT(j["map"]["coverage"].get<double>(), 0.9);
   EXPECT_LT(j["estimate"]["position_error_max_m"].get<double>(), 0.05);
+  // What it walked, planned on the perceived map, holds on the true wall too.
+  EXPECT_TRUE(j["walked_check"]["ok"].get<bool>()) << j["walked_check"]["summary"];
   for (const char* f : {"map.png", "climb_net.png", "contact_forces.png", "body_trajectory.png"}) {
     EXPECT_GT(pngSize(path(std::string("out/") + f)).first, 0) << f;
   }

@@ -14,6 +14,7 @@
 
 #include "ferroclimb/autonomy/climb_agent.h"
 #include "ferroclimb/closed_loop/sim_run.h"
+#include "ferroclimb/foothold_planner/plan_checker.h"
 #include "ferroclimb/mapping/map_evaluation.h"
 
 namespace ferroclimb {
@@ -52,6 +53,10 @@ struct ClimbResult {
   ClimbAgentStats agent;
   FootholdPlan executed;  ///< the controller's plan at the end (every segment handed over)
   int steps = 0;          ///< steps walked
+  /// The walked part of `executed` (its steps walked and the one under way at the end) checked by
+  /// the independent checker against the scene's true surfaces: a diagnosis of what the plans made
+  /// on the perceived map would have done on the true structure (the robot never sees it).
+  PlanCheckReport walked_check;
   std::vector<ClimbTransition> transitions;
   /// The robot's compute (perception, mapping, planning, the state estimator, the MPC), CPU
   /// seconds, per simulated second.
