@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <unordered_set>
 
 #include "ferroclimb/autonomy/climb.h"
 #include "ferroclimb/core/errors.h"
@@ -17,6 +18,7 @@ namespace {
 /// Every n-th returned pixel's noise-free surface point goes into the map's evaluation
 /// (coverage of what the frames saw).
 constexpr int kTruthPixelStride = 8;
+constexpr double kTruthCell_m = 0.01;
 
 /// The agent in runSimulation's loop: renders the camera from the simulated robot's true pose when
 /// the agent takes a frame, hands the agent the estimate's camera pose, and keeps the
@@ -73,8 +75,15 @@ class ClimbObserver : public SimRunObserver {
         const float z = image.trueDepth(u, v);
         if (!std::isfinite(seen.z) || !std::isfinite(z) || z > options_.agent.map.max_range_m)
           continue;
-        const Eigen::Vector3d p((u - info.cx) / info.fx * z, (v - info.cy) / info.fy * z, z);
-        observed_truth_.push_back(T_world_camera * p);
+        const Eigen::Vector3d p = T_world_camera * Eigen::Vector3d((u - info.cx) / info.fx * z,
+                                                                   (v - info.cy) / info.fy * z, z);
+        // One point per cell of half the map's resolution: what was seen, not how often (a long
+        // climb's frames would otherwise grow this without bound).
+        const Eigen::Vector3i k = (p / kTruthCell_m).array().floor().cast<int>();
+        const uint64_t key = (uint64_t(uint32_t(k.x()) & 0x1fffff) << 42) |
+                             (uint64_t(uint32_t(k.y()) & 0x1fffff) << 21) |
+                             uint64_t(uint32_t(k.z()) & 0x1fffff);
+        if (truth_cells_.insert(key).second) observed_truth_.push_back(p);
       }
     }
   }
@@ -88,6 +97,7 @@ class ClimbObserver : public SimRunObserver {
   int frames_ = 0;
   double render_s_ = 0.0;
   std::vector<Eigen::Vector3d> observed_truth_;
+  std::unordered_set<uint64_t> truth_cells_;
   std::vector<GaitPhase> schedule_;
   FootholdPlan plan_;
   int last_steps_ = -1;
