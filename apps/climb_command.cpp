@@ -18,6 +18,7 @@
 #include "ferroclimb/foothold_planner/plan_image.h"
 #include "ferroclimb/mapping/map_image.h"
 #include "json_output.h"
+#include "plan_json.h"
 #include "sim_report.h"
 
 namespace ferroclimb::apps {
@@ -164,6 +165,10 @@ void runClimbCommand(const ClimbArgs& args) {
     executed.plan = result.executed;
     writePlanImage(folder.file("climb_net.png"), *result.map, request, executed);
     pictures.push_back("climb_net.png");
+    // What was handed to the controller, as `plan` writes plans: `plan --check` and `sim --plan`
+    // read it (e.g. to walk the same footholds on the simulator's truth).
+    writeTextAtomically(folder.file("executed_plan.json"),
+                        planJson(executed, request, scene_file, robot).dump(2) + "\n");
   }
   report["pictures"] = pictures;
   writeTextAtomically(folder.file("trace.csv"), simTraceCsv(result.walk));

@@ -2,9 +2,12 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/pad_landing.h"
+#include "json_output.h"
 
 namespace ferroclimb::apps {
 namespace {
@@ -89,6 +92,85 @@ PlanFile readPlanFile(const std::string& path) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path + ": not a plan (" + e.what() + ")");
   }
+  return out;
+}
+
+namespace {
+
+nlohmann::json quatJson(const Eigen::Matrix3d& R) {
+  const Eigen::Quaterniond q(R);
+  return nlohmann::json::array({q.w(), q.x(), q.y(), q.z()});
+}
+
+nlohmann::json poseJson(const Eigen::Isometry3d& T) {
+  return {{"base_position", toJson(Eigen::Vector3d(T.translation()))},
+          {"base_quaternion_wxyz", quatJson(T.linear())}};
+}
+
+nlohmann::json footJson(const Foothold& f) {
+  return {{"p", toJson(f.p_world)},
+          {"normal", toJson(f.n_world)},
+          {"surface_id", f.surface_id},
+          {"quality", f.quality}};
+}
+
+/// Tilt the pad of `s` lands with, tibia against the surface normal at the touchdown short of the
+/// foothold (core/pad_landing.h), the step's body pose, on the IK branch the plan stands on (the
+/// leg's joints in the stance after the step, `q_after`); NaN where the leg does not reach it.
+double landingTilt_rad(const RobotModel& robot, const PlanStep& s, const Eigen::Vector3d& q_after) {
+  const PadLanding landing = padLanding(robot.leg(s.leg), s.T_world_base, s.to.p_world,
+                                        s.to.n_world, robot.magnet().pad_radius_m, q_after);
+  return landing.ok ? landing.tilt_rad : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace
+
+nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::string& scene,
+                        const RobotModel& robot) {
+  nlohmann::json steps = nlohmann::json::array();
+  for (size_t k = 0; k < r.plan.steps.size(); ++k) {
+    const PlanStep& s = r.plan.steps[k];
+    steps.push_back(
+        {{"leg", toString(s.leg)},
+         {"to", toJson(s.to.p_world)},
+         {"normal", toJson(s.to.n_world)},
+         {"surface_id", s.to.surface_id},
+         {"quality", s.to.quality},
+         {"body", poseJson(s.T_world_base)},
+         {"stability_margin", s.stability_margin},
+         {"adhesion_margin", s.adhesion_margin},
+         {"tilt_margin_rad", s.tilt_margin_rad},
+         {"landing_tilt_rad", landingTilt_rad(robot, s, r.plan.stances[k + 1].q[index(s.leg)])}});
+    if (s.swing_clearance_m > 0.0) steps.back()["swing_clearance_m"] = s.swing_clearance_m;
+  }
+  const bool found = r.status == PlanStatus::kFound;
+  nlohmann::json start = poseJson(req.start.T_world_base);
+  nlohmann::json feet = nlohmann::json::object();
+  for (Leg l : kAllLegs) feet[toString(l)] = footJson(req.start.feet[index(l)]);
+  start["feet"] = feet;
+  nlohmann::json out = {{"status", toString(r.status)},
+                        {"message", r.message},
+                        {"scene", scene},
+                        {"steps", found ? steps : nlohmann::json::array()},
+                        {"metrics",
+                         {{"steps", found ? r.plan.steps.size() : 0},
+                          {"planning_time_s", r.planning_time_s},
+                          {"body_path_time_s", r.body_path_time_s},
+                          {"body_paths", r.body_paths},
+                          {"body_path_iterations", r.body_path_iterations},
+                          {"search_expansions", r.search.expansions},
+                          {"footholds_checked", r.search.candidates_checked},
+                          {"wall_clock_guard", r.wall_clock_guard},
+                          {"min_adhesion_margin", found ? r.plan.minAdhesionMargin() : 0.0},
+                          {"min_stability_margin", found ? r.plan.minStabilityMargin() : 0.0},
+                          {"rejected_candidates", r.rejected.size()}}},
+                        {"start", start},
+                        {"goal",
+                         {{"base_position", toJson(req.goal_position_world)},
+                          {"base_normal", toJson(req.goal_normal_world)},
+                          {"tolerance_m", req.goal_tolerance_m}}},
+                        {"swing_clearance_m", r.plan.swing_clearance_m}};
+  if (found) out["final"] = poseJson(r.plan.T_world_base_final);
   return out;
 }
 

@@ -1,11 +1,14 @@
 #pragma once
-// Reading the plan JSON that `ferroclimb plan` writes (ARCHITECTURE.md) back into a FootholdPlan:
-// for `plan --check` and for `sim --plan`.
+// The plan JSON that `ferroclimb plan` and `ferroclimb climb` write (ARCHITECTURE.md), and reading
+// it back into a FootholdPlan: for `plan --check` and for `sim --plan`.
 
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
 #include "ferroclimb/core/foothold_plan.h"
+#include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/foothold_planner/foothold_planner.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
 
 namespace ferroclimb::apps {
@@ -19,5 +22,10 @@ struct PlanFile {
 /// InputError naming the file and the key for anything missing or malformed, or a status other
 /// than "found".
 PlanFile readPlanFile(const std::string& path);
+
+/// The plan's JSON: status, steps (leg, foothold, body pose, margins, landing tilt), metrics, the
+/// start stance, the goal and the final pose.
+nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::string& scene,
+                        const RobotModel& robot);
 
 }  // namespace ferroclimb::apps

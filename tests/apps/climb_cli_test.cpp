@@ -46,6 +46,10 @@ TEST_F(ClimbCli, ClimbsTheWallFromAnEmptyMapAndWritesTheReportAndPictures) {
   EXPECT_LT(j["estimate"]["position_error_max_m"].get<double>(), 0.05);
   // What it walked, planned on the perceived map, holds on the true wall too.
   EXPECT_TRUE(j["walked_check"]["ok"].get<bool>()) << j["walked_check"]["summary"];
+  // The footholds it walked, as `plan` writes a plan: `plan --check` reads them back.
+  const Result check =
+      run("plan --check " + path("out/executed_plan.json") + " --scene wall --goal near");
+  EXPECT_EQ(check.exit_code, 0) << check.err << check.out;
   for (const char* f : {"map.png", "climb_net.png", "contact_forces.png", "body_trajectory.png"}) {
     EXPECT_GT(pngSize(path(std::string("out/") + f)).first, 0) << f;
   }
