@@ -16,14 +16,19 @@
 //    contact, at the lowest quality the frames give that plane nearby. It stands and fuses
 //    look_frames frames before its first plan.
 // 2. Targets. Planning goes to the goal once the map holds its surface (goal_seen_voxels voxels
-//    near the goal's foot plane, facing it); until then to an intermediate target: the seen
-//    adhesive surface within horizon_m of the body nearest to the goal.
+//    near the goal's foot plane, facing it), and to intermediate targets: valid body states of
+//    the planner's over seen adhesive surface within horizon_m of the body, nearest to the goal.
 // 3. Segments. A plan is walked for at most segment_steps steps (to the goal: all of it when it
 //    gets there within segment_steps + 2); the next plan starts from the stance that segment ends
 //    in, once at most replan_steps_left of its steps are left (or the robot stands), and is
 //    handed over there without a stop if it arrives in time.
-// 4. Giving up. max_failed_plans plans in a row that find nothing (each after new frames) end the
-//    climb with `no_path`; the controller's safe hold ends it with the hold's cause.
+//    When no plan reaches a target, the longest partial sequence the planner checked is walked
+//    (min_partial_steps).
+// 4. Looking farther. A plan that finds nothing while the robot stands makes the body tilt
+//    nose-up (look_tilts_rad), take look_frames frames and tilt back, once per stance.
+// 5. Giving up. max_failed_plans plans in a row that find nothing while the robot stands (each
+//    after a new frame) end the climb with `no_path`; the controller's safe hold ends it with the
+//    hold's cause.
 
 #include <Eigen/Geometry>
 #include <memory>
