@@ -35,17 +35,12 @@ struct ClimbArgs {
   bool quiet = false;
 };
 
-nlohmann::json stage(std::vector<double> ms) {
-  if (ms.empty()) return {{"count", 0}, {"median", 0.0}, {"p99", 0.0}, {"total_s", 0.0}};
+nlohmann::json stage(const std::vector<double>& ms) {
   const double total = std::accumulate(ms.begin(), ms.end(), 0.0);
-  std::sort(ms.begin(), ms.end());
-  auto at = [&](double p) {
-    const double x = p * static_cast<double>(ms.size() - 1);
-    const size_t i = static_cast<size_t>(x);
-    const size_t j = std::min(i + 1, ms.size() - 1);
-    return ms[i] + (x - static_cast<double>(i)) * (ms[j] - ms[i]);
-  };
-  return {{"count", ms.size()}, {"median", at(0.5)}, {"p99", at(0.99)}, {"total_s", 1e-3 * total}};
+  return {{"count", ms.size()},
+          {"median", percentile(ms, 0.5)},
+          {"p99", percentile(ms, 0.99)},
+          {"total_s", 1e-3 * total}};
 }
 
 nlohmann::json climbReport(const ClimbResult& r, const std::string& scene_file) {

@@ -7,6 +7,7 @@
 #include <limits>
 #include <unordered_set>
 
+#include "ferroclimb/closed_loop/sim_run.h"
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/locomotion/crawl_controller.h"
 
@@ -32,16 +33,6 @@ void capsuleBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r, do
   }
   const double w = 2.0 * (r + margin);
   *size = Eigen::Vector3d(w, w, length + w);
-}
-
-/// Percentile p (0..1) of values (sorted in place); NaN without values.
-double percentile(std::vector<double>& v, double p) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double x = p * static_cast<double>(v.size() - 1);
-  const size_t i = static_cast<size_t>(std::floor(x));
-  const size_t j = std::min(i + 1, v.size() - 1);
-  return v[i] + (x - static_cast<double>(i)) * (v[j] - v[i]);
 }
 
 }  // namespace
@@ -88,7 +79,6 @@ struct ClimbAgent::Impl {
   size_t pending_record = 0;
   int planned_from = -1;  ///< stance of the controller's plan the pending/handed plan starts at
   bool goal_segment_handed = false;
-  int goal_segment_end_stance = -1;
   int hand_overs = 0;
   // Looking (a failed plan while standing): the body tilts nose-up to see farther, frames are
   // taken, it tilts back. kNone, tilting, looking, returning.
@@ -137,7 +127,7 @@ struct ClimbAgent::Impl {
       qualities.push_back(v.quality);
     }
     if (qualities.size() < 10) return;
-    const double q = percentile(qualities, 0.1);
+    const double q = percentile(std::move(qualities), 0.1);
     stats.support_voxels =
         map.integrateSupport(feet, n, q, config.support_margin_m, robot.nominalHeight_m());
     support_done = true;
@@ -390,7 +380,7 @@ struct ClimbAgent::Impl {
 
   /// Drives a look: started when a plan failed while standing, ended standing where it began.
   /// Returns true while it runs (no planning meanwhile).
-  bool stepLook(double t, const ControllerTelemetry& tel, CrawlController& controller) {
+  bool stepLook(const ControllerTelemetry& tel, CrawlController& controller) {
     const bool standing = tel.mode == ControllerMode::kFinished;
     const FootholdPlan& current = controller.schedule().plan();
     switch (look) {
@@ -414,7 +404,6 @@ struct ClimbAgent::Impl {
       case Look::kReturning:
         if (!standing) return true;
         look = Look::kNone;
-        (void)t;
         return false;
     }
     return false;
@@ -426,7 +415,14 @@ struct ClimbAgent::Impl {
     if (looked_from == last) return;
     looked_from = last;
     const Eigen::Isometry3d T0 = controller.schedule().body(t).T_world_base;
+    // Choosing the look pose is a job of the worker too: it takes its CPU time after the plan's.
+    const double cpu0 = threadCpu_s();
     const std::optional<Eigen::Isometry3d> T = lookPose(current.stances.back(), T0);
+    const double cpu = threadCpu_s() - cpu0;
+    compute_s += cpu;
+    stats.planning_ms.back() += 1e3 * cpu;
+    stats.plans.back().cpu_ms += 1e3 * cpu;
+    busy_until_s += cpu;
     if (!T) return;
     if (!controller.replacePlan(standingShift(current.stances.back(), T0, *T), last).empty())
       return;
@@ -447,7 +443,6 @@ struct ClimbAgent::Impl {
     if (++hand_overs > 1) ++stats.replans;
     if (pending_to_goal_end) {
       goal_segment_handed = true;
-      goal_segment_end_stance = pending_at + static_cast<int>(segment.steps.size());
     }
   }
 };
@@ -458,7 +453,7 @@ ClimbAgent::ClimbAgent(const RobotModel& robot, const ClimbAgentConfig& config,
     : impl_(std::make_unique<Impl>(robot, config, goal, gravity_world, camera)) {
   if (!(config.frame_period_s > 0.0) || config.look_frames < 0 || config.segment_steps < 1 ||
       config.replan_steps_left < 0 || !(config.horizon_m > 0.0) || config.max_failed_plans < 1 ||
-      config.targets_per_plan < 1) {
+      config.targets_per_plan < 1 || config.max_target_checks < 1 || config.min_partial_steps < 1) {
     throw InputError("climb: the agent's periods, counts and horizon must be positive");
   }
 }
@@ -499,7 +494,7 @@ void ClimbAgent::tick(double t_s, const ControllerTelemetry& tel, CrawlControlle
   if (tel.mode == ControllerMode::kHolding || !d.stop.empty()) return;
   if (d.pending && t_s >= d.ready_s) d.handOver(t_s, controller);
   if (d.pending || d.goal_segment_handed || t_s < d.busy_until_s) return;
-  if (d.stepLook(t_s, tel, controller)) return;
+  if (d.stepLook(tel, controller)) return;
   const int last = static_cast<int>(controller.schedule().plan().stances.size()) - 1;
   const bool standing = tel.mode == ControllerMode::kFinished;
   const int left = last - tel.steps_completed;

@@ -113,18 +113,8 @@ ClimbResult runClimb(const Scene& scene, const RobotModel& robot, const ClimbOpt
   if (options.state != SimStateSource::kEstimated && options.state != SimStateSource::kTruth) {
     throw InputError("climb: --state must be estimated or truth");
   }
-  if (scene.stances.empty()) throw InputError(scene.source_file + ": the scene has no stance");
-  if (scene.goals.empty()) throw InputError(scene.source_file + ": the scene has no goal");
-  const SceneGoal* goal =
-      options.goal.empty() ? &scene.goals.front() : scene.findGoal(options.goal);
-  if (goal == nullptr) {
-    throw InputError(scene.source_file + ": no goal named '" + options.goal + "'");
-  }
+  const SceneGoal* goal = &runGoal(scene, options.goal);
   const SceneStance& start = scene.stances.front();
-  if (!start.feet_world) {
-    throw InputError(scene.source_file + ": stance '" + start.name +
-                     "' has no feet; a climb starts standing on given footholds");
-  }
   const DepthCamera camera = DepthCamera::load(
       options.camera_config.empty() ? robot.cameraConfigPath() : options.camera_config);
   const SceneMesh mesh(scene);

@@ -24,6 +24,20 @@ constexpr double kPathResolution_m = 0.001;
 
 }  // namespace
 
+const SceneGoal& runGoal(const Scene& scene, const std::string& goal_name) {
+  if (scene.stances.empty()) throw InputError(scene.source_file + ": the scene has no stance");
+  if (scene.goals.empty())
+    throw InputError(scene.source_file + ": the scene has no goal to walk to");
+  const SceneGoal* goal = goal_name.empty() ? &scene.goals.front() : scene.findGoal(goal_name);
+  if (goal == nullptr) throw InputError(scene.source_file + ": no goal named '" + goal_name + "'");
+  const SceneStance& start = scene.stances.front();
+  if (!start.feet_world) {
+    throw InputError(scene.source_file + ": stance '" + start.name +
+                     "' has no feet; a run starts standing on given footholds");
+  }
+  return *goal;
+}
+
 SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
                            const SimRunOptions& options) {
   if (!(options.duration_s > 0.0) || !std::isfinite(options.duration_s)) {
@@ -39,19 +53,8 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
       (!(options.mpc_fixed_latency_s > 0.0) || !std::isfinite(options.mpc_fixed_latency_s))) {
     throw InputError("sim: --latency fixed:MS needs a positive number of milliseconds");
   }
-  if (scene.stances.empty()) throw InputError(scene.source_file + ": the scene has no stance");
-  if (scene.goals.empty())
-    throw InputError(scene.source_file + ": the scene has no goal to walk to");
-  const SceneGoal* goal =
-      options.goal.empty() ? &scene.goals.front() : scene.findGoal(options.goal);
-  if (goal == nullptr) {
-    throw InputError(scene.source_file + ": no goal named '" + options.goal + "'");
-  }
+  const SceneGoal* goal = &runGoal(scene, options.goal);
   const SceneStance& start = scene.stances.front();
-  if (!start.feet_world) {
-    throw InputError(scene.source_file + ": stance '" + start.name +
-                     "' has no feet; the crawl starts from given footholds");
-  }
 
   // The crawl and its timing. A speed limit stretches the four-feet phases so that the body's mean
   // speed over a cycle is at most that speed.
@@ -315,18 +318,18 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
       // Keep simulating a while to show that the hold holds, then stop.
       if (truth.time_s - hold_since > 2.0) break;
     }
-    if (tel.mode == ControllerMode::kFinished &&
-        (options.observer == nullptr || options.observer->finished())) {
-      result.goal_reached = options.observer == nullptr || options.observer->atGoal();
-      if (!result.goal_reached) result.failure = "stopped short of the goal";
-      break;
-    }
     if (options.observer != nullptr) {
       const std::string why = options.observer->stopReason();
       if (!why.empty()) {
         result.failure = why;
         break;
       }
+    }
+    if (tel.mode == ControllerMode::kFinished &&
+        (options.observer == nullptr || options.observer->finished())) {
+      result.goal_reached = options.observer == nullptr || options.observer->atGoal();
+      if (!result.goal_reached) result.failure = "stopped short of the goal";
+      break;
     }
   }
   if (options.progress) std::fprintf(stderr, "\n");

@@ -36,8 +36,6 @@ const char* toString(SimLatency latency) {
   return "unknown";
 }
 
-namespace {
-
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -46,8 +44,6 @@ double percentile(std::vector<double> v, double p) {
   const double frac = pos - i;
   return i + 1 < v.size() ? v[i] * (1 - frac) + v[i + 1] * frac : v[i];
 }
-
-}  // namespace
 
 double SimRunResult::mpcSolvePercentile_ms(double p) const { return percentile(mpc_solve_ms, p); }
 double EstimateErrors::updatePercentile_us(double p) const { return percentile(update_us, p); }

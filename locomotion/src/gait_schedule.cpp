@@ -265,7 +265,7 @@ std::string GaitSchedule::splice(const FootholdPlan& continuation, int at_stance
   for (Leg leg : kAllLegs) {
     const Foothold& a = from.feet[index(leg)];
     const Foothold& b = start.feet[index(leg)];
-    if ((a.p_world - b.p_world).norm() > kSpliceFootTolerance_m ||
+    if ((a.p_world - b.p_world).norm() > kSplicePositionTolerance_m ||
         a.n_world.normalized().dot(b.n_world.normalized()) < std::cos(kSpliceAngleTolerance_rad)) {
       return std::string("the continuation's foot ") + toString(leg) + " is not where stance " +
              std::to_string(at_stance) + " has it";
@@ -284,14 +284,14 @@ std::string GaitSchedule::splice(const FootholdPlan& continuation, int at_stance
     const BodyReference standing = body(now_s);
     const Eigen::Vector3d dp =
         standing.T_world_base.translation() - start.T_world_base.translation();
-    if (dp.norm() > kSpliceFootTolerance_m ||
+    if (dp.norm() > kSplicePositionTolerance_m ||
         rotationAngle(standing.T_world_base, start.T_world_base) > kSpliceAngleTolerance_rad) {
       return "the continuation's body does not start where the robot stands";
     }
     t0 = now_s;
   } else {
     const Eigen::Vector3d dp = from.T_world_base.translation() - start.T_world_base.translation();
-    if (dp.norm() > kSpliceFootTolerance_m ||
+    if (dp.norm() > kSplicePositionTolerance_m ||
         rotationAngle(from.T_world_base, start.T_world_base) > kSpliceAngleTolerance_rad) {
       return "the continuation's body does not start where stance " + std::to_string(at_stance) +
              " has it";

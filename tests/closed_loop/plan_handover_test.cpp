@@ -8,6 +8,7 @@
 
 #include <string>
 
+#include "common/plan_pieces.h"
 #include "ferroclimb/core/robot_model.h"
 #include "ferroclimb/datasets/scene.h"
 #include "ferroclimb/locomotion/crawl_controller.h"
@@ -16,6 +17,9 @@
 
 namespace ferroclimb {
 namespace {
+
+using test::headOf;
+using test::tailOf;
 
 const RobotModel& robot() {
   static const RobotModel r =
@@ -34,21 +38,6 @@ FootholdPlan wallCrawl(const Scene& scene) {
   T.translation() = start.base_position_world;
   return generateCrawl(robot(), T, *start.feet_world, scene.findGoal("near")->base_position_world,
                        scene.gravity_world, CrawlConfig());
-}
-
-FootholdPlan headOf(const FootholdPlan& plan, int stances) {
-  FootholdPlan head = plan;
-  head.stances.resize(stances);
-  head.steps.resize(stances - 1);
-  head.T_world_base_final = head.stances.back().T_world_base;
-  return head;
-}
-
-FootholdPlan tailOf(const FootholdPlan& plan, int from) {
-  FootholdPlan tail = plan;
-  tail.stances.erase(tail.stances.begin(), tail.stances.begin() + from);
-  tail.steps.erase(tail.steps.begin(), tail.steps.begin() + from);
-  return tail;
 }
 
 enum class HandOver { kNone, kAhead, kStanding };

@@ -2,12 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include "common/plan_pieces.h"
 #include "crawl_test_support.h"
 #include "ferroclimb/core/errors.h"
 
 namespace ferroclimb {
 namespace {
 
+using test::headOf;
+using test::tailOf;
 using testing::crawlOnScene;
 using testing::referenceRobot;
 using testing::storedScene;
@@ -135,23 +138,6 @@ TEST(GaitSchedule, RetimingALateTouchdownDelaysEverythingAfterWithoutAJump) {
   const FootReference f = schedule.foot(leg, td + 0.1);
   EXPECT_FALSE(f.stance);
   EXPECT_LT(f.ankle_world.v.dot(f.n_world), 0.0);
-}
-
-/// The plan's stances from `from` on, as a plan of its own (what a replanner hands over).
-FootholdPlan tailOf(const FootholdPlan& plan, int from) {
-  FootholdPlan tail = plan;
-  tail.stances.erase(tail.stances.begin(), tail.stances.begin() + from);
-  tail.steps.erase(tail.steps.begin(), tail.steps.begin() + from);
-  return tail;
-}
-
-/// The plan's first `stances - 1` steps, ending standing in that stance.
-FootholdPlan headOf(const FootholdPlan& plan, int stances) {
-  FootholdPlan head = plan;
-  head.stances.resize(stances);
-  head.steps.resize(stances - 1);
-  head.T_world_base_final = head.stances.back().T_world_base;
-  return head;
 }
 
 TEST(GaitSchedule, ASpliceAheadKeepsThePhasesBeforeItAndMatchesTheWholePlansSchedule) {

@@ -17,6 +17,7 @@
 namespace ferroclimb {
 
 struct Scene;
+struct SceneGoal;
 class RobotModel;
 struct SimTruth;
 class CrawlController;
@@ -208,6 +209,15 @@ struct SimRunResult {
   double mpcComputePercentile_ms(double p) const;
   double mpcLatencyPercentile_ms(double p) const;
 };
+
+/// The goal a run of `scene` goes to (`goal_name`, empty: the first) from the scene's first
+/// stance,
+/// which must give its feet. InputError naming the scene file otherwise.
+const SceneGoal& runGoal(const Scene& scene, const std::string& goal_name);
+
+/// Percentile p (0..1, linear interpolation) of `values`; 0 without values. What every
+/// percentile of the runs' reports is.
+double percentile(std::vector<double> values, double p);
 
 /// Runs the scene's first start stance toward the goal. Throws InputError for a bad scene, goal or
 /// option, RunError when the run cannot start (the start stance cannot be placed).

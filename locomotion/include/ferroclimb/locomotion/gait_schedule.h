@@ -122,7 +122,7 @@ class GaitSchedule {
   void retimePhaseEnd(int phase, double end_s);
 
   /// Hands over to another plan at a step boundary: `continuation` starts at stance `at_stance`
-  /// of this plan (the same four footholds and body pose, within kSpliceFootTolerance_m and
+  /// of this plan (the same four footholds and body pose, within kSplicePositionTolerance_m and
   /// kSpliceAngleTolerance_rad) and replaces everything from there. The phases before that stance
   /// keep their times; the continuation's start at the end of the swing that leads to the stance,
   /// or, when the robot already stands in the last stance with its final shift done, at `now_s`
@@ -130,7 +130,7 @@ class GaitSchedule {
   /// from `at_stance` has begun (other than such a finished final shift); empty when done.
   std::string splice(const FootholdPlan& continuation, int at_stance, const RobotModel& robot,
                      double now_s);
-  static constexpr double kSpliceFootTolerance_m = 0.01;
+  static constexpr double kSplicePositionTolerance_m = 0.01;
   static constexpr double kSpliceAngleTolerance_rad = 0.05;
 
   /// The swing of plan step `step` (its curve, the pad's roll after it).
