@@ -1,8 +1,8 @@
 // ferroclimb climb --scene SCENE [--goal NAME] [--seed N] [--state estimated|truth]
-// [--time-limit S] --out DIR: an autonomous climb in the simulation — the robot's own camera,
-// map, receding-horizon planning and MPC in one loop, from an empty map. DIR gets report.json
-// (ARCHITECTURE.md keys), trace.csv, the executed footholds over the perceived map (climb_net.png),
-// the final map (map.png) and the plots of the walk.
+// [--latency measured|fixed] [--time-limit S] --out DIR: an autonomous climb in the simulation —
+// the robot's own camera, map, receding-horizon planning and MPC in one loop, from an empty map.
+// DIR gets report.json (ARCHITECTURE.md keys), trace.csv, the executed footholds over the perceived
+// map (climb_net.png), the final map (map.png) and the plots of the walk.
 
 #include <filesystem>
 #include <iostream>
@@ -30,6 +30,7 @@ struct ClimbArgs {
   std::string goal;
   std::uint64_t seed = 1;
   std::string state = "estimated";
+  std::string latency = "measured";
   double time_limit_s = 120.0;
   std::string out;
   bool quiet = false;
@@ -60,6 +61,7 @@ nlohmann::json climbReport(const ClimbResult& r, const std::string& scene_file) 
                      {"message", p.message},
                      {"partial", p.partial},
                      {"targets_tried", p.targets_tried},
+                     {"wall_clock_stops", p.wall_clock_stops},
                      {"steps", p.steps},
                      {"handed_over_steps", p.handed_over},
                      {"handed_over_s", p.handed_over_s}});
@@ -93,6 +95,12 @@ nlohmann::json climbReport(const ClimbResult& r, const std::string& scene_file) 
             {"mapping", stage(r.agent.mapping_ms)},
             {"planning", stage(r.agent.planning_ms)},
             {"mpc", stage(w.mpc_compute_ms)}}},
+          {"agent_latency",
+           {{"mode", toString(r.agent_latency)},
+            {"fixed_frame_s", r.agent_fixed_frame_latency_s},
+            {"fixed_plan_s", r.agent_fixed_plan_latency_s},
+            {"late_frames", r.agent.late_frames},
+            {"late_plans", r.agent.late_plans}}},
           {"robot_compute_s", r.robot_compute_s},
           {"real_time_factor", r.real_time_factor},
           {"sim_compute_s", r.sim_compute_s},
@@ -126,6 +134,13 @@ void runClimbCommand(const ClimbArgs& args) {
     options.state = SimStateSource::kTruth;
   } else {
     throw InputError("climb: --state must be estimated or truth, not '" + args.state + "'");
+  }
+  if (args.latency == "measured") {
+    options.agent.latency = AgentLatency::kMeasured;
+  } else if (args.latency == "fixed") {
+    options.agent.latency = AgentLatency::kFixed;
+  } else {
+    throw InputError("climb: --latency must be measured or fixed, not '" + args.latency + "'");
   }
   const std::string scene_file = resolveScene(args.scene);
   const Scene scene = loadScene(scene_file);
@@ -189,6 +204,9 @@ void addClimbCommand(CLI::App& app) {
   cmd->add_option("--goal", args->goal, "scene goal name (default: the first)");
   cmd->add_option("--seed", args->seed, "noise and planner seed (default 1)");
   cmd->add_option("--state", args->state, "body state: estimated (default) | truth");
+  cmd->add_option("--latency", args->latency,
+                  "the agent's jobs take their CPU time (measured, default) or a fixed 20 ms per "
+                  "frame and 0.5 s per plan (fixed: the same run on every machine)");
   cmd->add_option("--time-limit", args->time_limit_s, "simulated seconds (default 120)");
   cmd->add_option("--robot", args->robot, "robot configuration (default config/magnecko.yaml)");
   cmd->add_option("--out", args->out, "output folder (report.json, pictures)")->required();

@@ -106,4 +106,4 @@ sensors:
 camera:                           # (P) Intel RealSense D435 on top of the body, front-facing
   config: d435.yaml               # relative to this file
   position_m: [0.16, 0.0, 0.08]   # (A) optical centre in the base frame
-  pitch_down_deg: 30              # (A) looking forward and down at the surface ahead
+  pitch_down_deg: 20              # (A) forward and down at the surface ahead, its view to 9° above the horizon (docs/AUTONOMY.md)

@@ -37,6 +37,10 @@ void capsuleBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r, do
 
 }  // namespace
 
+const char* toString(AgentLatency latency) {
+  return latency == AgentLatency::kFixed ? "fixed" : "measured";
+}
+
 struct ClimbAgent::Impl {
   Impl(const RobotModel& r, const ClimbAgentConfig& c, const ClimbGoal& g,
        const Eigen::Vector3d& gravity_world, const CameraInfo& cam)
@@ -87,6 +91,16 @@ struct ClimbAgent::Impl {
   Eigen::Isometry3d look_from_pose = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d look_pose = Eigen::Isometry3d::Identity();
   std::string stop;
+  // The planning job under way (its plan and its look are one job): started at, CPU so far.
+  double job_start_s = 0.0;
+  double job_cpu_s = 0.0;
+
+  /// When a job that started at t and took `cpu` seconds delivers (the worker is busy until
+  /// then).
+  double delivery(double t, double cpu, bool frame) const {
+    if (config.latency == AgentLatency::kMeasured) return t + cpu;
+    return t + (frame ? config.fixed_frame_latency_s : config.fixed_plan_latency_s);
+  }
 
   void markRobotFree() {
     if (!have_estimate) return;
@@ -279,6 +293,7 @@ struct ClimbAgent::Impl {
       PlanResult result = planner.plan(request);
       record.to_goal = to_goal;
       ++record.targets_tried;
+      if (result.wall_clock_guard) ++record.wall_clock_stops;
       record.status = toString(result.status);
       record.message = result.message;
       if (result.status == PlanStatus::kFound) {
@@ -331,8 +346,12 @@ struct ClimbAgent::Impl {
     stats.planning_ms.push_back(record.cpu_ms);
     stats.plans.push_back(record);
     pending_record = stats.plans.size() - 1;
-    busy_until_s = t + cpu;
-    ready_s = t + cpu;
+    job_start_s = t;
+    job_cpu_s = cpu;
+    busy_until_s = delivery(t, cpu, false);
+    ready_s = busy_until_s;
+    if (config.latency == AgentLatency::kFixed && cpu > config.fixed_plan_latency_s)
+      ++stats.late_plans;
     frames_since_plan = 0;
   }
 
@@ -422,7 +441,13 @@ struct ClimbAgent::Impl {
     compute_s += cpu;
     stats.planning_ms.back() += 1e3 * cpu;
     stats.plans.back().cpu_ms += 1e3 * cpu;
-    busy_until_s += cpu;
+    const bool was_late = job_cpu_s > config.fixed_plan_latency_s;
+    job_cpu_s += cpu;
+    busy_until_s = delivery(job_start_s, job_cpu_s, false);
+    if (config.latency == AgentLatency::kFixed && !was_late &&
+        job_cpu_s > config.fixed_plan_latency_s) {
+      ++stats.late_plans;
+    }
     if (!T) return;
     if (!controller.replacePlan(standingShift(current.stances.back(), T0, *T), last).empty())
       return;
@@ -453,7 +478,9 @@ ClimbAgent::ClimbAgent(const RobotModel& robot, const ClimbAgentConfig& config,
     : impl_(std::make_unique<Impl>(robot, config, goal, gravity_world, camera)) {
   if (!(config.frame_period_s > 0.0) || config.look_frames < 0 || config.segment_steps < 1 ||
       config.replan_steps_left < 0 || !(config.horizon_m > 0.0) || config.max_failed_plans < 1 ||
-      config.targets_per_plan < 1 || config.max_target_checks < 1 || config.min_partial_steps < 1) {
+      config.targets_per_plan < 1 || config.max_target_checks < 1 || config.min_partial_steps < 1 ||
+      !(config.fixed_frame_latency_s > 0.0) || !(config.fixed_plan_latency_s > 0.0) ||
+      !std::isfinite(config.fixed_frame_latency_s) || !std::isfinite(config.fixed_plan_latency_s)) {
     throw InputError("climb: the agent's periods, counts and horizon must be positive");
   }
 }
@@ -483,7 +510,9 @@ void ClimbAgent::frame(const Cloud& cloud_camera, const Eigen::Isometry3d& T_wor
   ++d.stats.frames;
   ++d.frames_since_plan;
   d.last_frame_s = t_s;
-  d.busy_until_s = t_s + (cpu2 - cpu0);
+  d.busy_until_s = d.delivery(t_s, cpu2 - cpu0, true);
+  if (d.config.latency == AgentLatency::kFixed && cpu2 - cpu0 > d.config.fixed_frame_latency_s)
+    ++d.stats.late_frames;
 }
 
 void ClimbAgent::tick(double t_s, const ControllerTelemetry& tel, CrawlController& controller) {

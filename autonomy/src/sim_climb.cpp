@@ -157,6 +157,9 @@ ClimbResult runClimb(const Scene& scene, const RobotModel& robot, const ClimbOpt
   result.walk = runSimulation(scene, robot, run);
   const SimRunResult& walk = result.walk;
   result.agent = agent.stats();
+  result.agent_latency = agent_config.latency;
+  result.agent_fixed_frame_latency_s = agent_config.fixed_frame_latency_s;
+  result.agent_fixed_plan_latency_s = agent_config.fixed_plan_latency_s;
   result.executed = observer.plan();
   result.steps = walk.steps_completed;
   result.render_s = observer.render_s();

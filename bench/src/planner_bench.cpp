@@ -37,8 +37,16 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
+// Every family but floor_wall_ceiling (two corners; `bench climb`'s), which --families may name.
+std::vector<std::string> defaultFamilies() {
+  std::vector<std::string> out;
+  for (const std::string& f : sceneVariantFamilies())
+    if (f != "floor_wall_ceiling") out.push_back(f);
+  return out;
+}
+
 struct Options : VariantOptions {
-  Options() { families = sceneVariantFamilies(); }
+  Options() { families = defaultFamilies(); }
   int max_transition_steps = FootholdPlannerConfig{}.max_transition_steps;
   std::string planner = "bitstar";
   std::string out;

@@ -275,6 +275,22 @@ Built wallToGround(Draw& d, const SceneVariantConfig& c, const std::string& name
   return {w.text(), true, "steel on both sides of the corner", 1};
 }
 
+Built floorWallCeiling(Draw& d, const SceneVariantConfig& c, const std::string& name) {
+  const double xw = d.uniform(1.2, 2.0), hc = d.uniform(1.3, 1.9);
+  const double before = d.uniform(0.6, 0.9), out = d.uniform(0.45, 0.8);
+  const double y0 = d.uniform(-0.3, 0.3), dy = d.uniform(-0.2, 0.2);
+  SceneWriter w(name, "steel floor, wall " + num(xw) + " m ahead and ceiling " + num(hc) + " m up");
+  const double x0 = std::min(xw - before, xw - out) - 1.2;
+  w.box("floor", {x0, -1.5, -0.02}, {xw + 0.02, 1.5, 0.0}, "steel");
+  w.box("wall", {xw, -1.5, 0.0}, {xw + 0.02, 1.5, hc}, "steel");
+  w.box("ceiling", {x0, -1.5, hc}, {xw + 0.02, 1.5, hc + 0.02}, "steel");
+  const PlaneStance s =
+      planeStance(c, {xw - before, y0, 0.0}, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
+  w.stance(s.base_world, s.R_world_base, s.feet_world);
+  w.goal({xw - out, y0 + dy, hc - c.base_height_m}, -Eigen::Vector3d::UnitZ());
+  return {w.text(), true, "steel on every side of both corners", 2};
+}
+
 Built nonSteelGap(Draw& d, const SceneVariantConfig& c, const std::string& name, int index) {
   const Eigen::Vector3d n = -Eigen::Vector3d::UnitX();
   const bool feasible = index % 2 == 0;
@@ -418,12 +434,10 @@ SceneVariantConfig SceneVariantConfig::forRobot(const RobotModel& robot) {
 }
 
 const std::vector<std::string>& sceneVariantFamilies() {
-  static const std::vector<std::string> families = {"flat_ground",     "wall",
-                                                    "ceiling",         "ground_to_wall",
-                                                    "wall_to_ceiling", "ceiling_to_wall",
-                                                    "wall_to_ground",  "non_steel_gap",
-                                                    "i_beam",          "ship_hull_ribs",
-                                                    "rusty_patches",   "tank"};
+  static const std::vector<std::string> families = {
+      "flat_ground",     "wall",           "ceiling",           "ground_to_wall", "wall_to_ceiling",
+      "ceiling_to_wall", "wall_to_ground", "non_steel_gap",     "i_beam",         "ship_hull_ribs",
+      "rusty_patches",   "tank",           "floor_wall_ceiling"};
   return families;
 }
 
@@ -452,6 +466,7 @@ SceneVariant makeSceneVariant(const std::string& family, std::uint64_t seed, int
   if (family == "wall_to_ceiling") b = wallToCeiling(d, config, name);
   if (family == "ceiling_to_wall") b = ceilingToWall(d, config, name);
   if (family == "wall_to_ground") b = wallToGround(d, config, name);
+  if (family == "floor_wall_ceiling") b = floorWallCeiling(d, config, name);
   if (family == "non_steel_gap") b = nonSteelGap(d, config, name, index);
   if (family == "i_beam") b = iBeam(d, config, name);
   if (family == "ship_hull_ribs") b = shipHullRibs(d, config, name);

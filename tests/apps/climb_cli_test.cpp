@@ -29,6 +29,7 @@ TEST_F(ClimbCli, ClimbsTheWallFromAnEmptyMapAndWritesTheReportAndPictures) {
   EXPECT_EQ(j["status"], "goal");
   EXPECT_FALSE(j["fell"].get<bool>());
   EXPECT_EQ(j["state"], "estimated");
+  EXPECT_EQ(j["agent_latency"]["mode"], "measured");  // the default: jobs take their CPU time
   // It looked before it stepped, planned on what it saw, and its compute fits one core.
   EXPECT_GE(j["frames"].get<int>(), 2);
   EXPECT_GE(j["plans"].size(), 1u);
@@ -54,6 +55,37 @@ TEST_F(ClimbCli, ClimbsTheWallFromAnEmptyMapAndWritesTheReportAndPictures) {
     EXPECT_GT(pngSize(path(std::string("out/") + f)).first, 0) << f;
   }
   EXPECT_NE(r.out.find("report.json"), std::string::npos);
+}
+
+TEST_F(ClimbCli, FixedLatencyClimbsRepeatExactly) {
+  // With --latency fixed every job of the agent takes its fixed time, whatever the machine or its
+  // load, so the same climb twice is the same walk sample for sample.
+  const std::string args = "climb --scene wall --goal near --time-limit 20 --latency fixed --quiet";
+  const Result a = run(args + " --out " + path("a"));
+  const Result b = run(args + " --out " + path("b"));
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  const auto ja = nlohmann::json::parse(read(path("a/report.json")));
+  const auto jb = nlohmann::json::parse(read(path("b/report.json")));
+  EXPECT_EQ(ja["agent_latency"]["mode"], "fixed");
+  EXPECT_DOUBLE_EQ(ja["agent_latency"]["fixed_plan_s"].get<double>(), 0.5);
+  EXPECT_EQ(ja["sim_time_s"], jb["sim_time_s"]);
+  EXPECT_EQ(ja["steps"], jb["steps"]);
+  ASSERT_EQ(ja["plans"].size(), jb["plans"].size());
+  for (size_t i = 0; i < ja["plans"].size(); ++i) {
+    EXPECT_EQ(ja["plans"][i]["t_s"], jb["plans"][i]["t_s"]) << i;
+    EXPECT_EQ(ja["plans"][i]["handed_over_s"], jb["plans"][i]["handed_over_s"]) << i;
+    // A plan is handed over no earlier than its fixed latency after it started.
+    if (ja["plans"][i]["handed_over_s"].get<double>() >= 0.0) {
+      EXPECT_GE(ja["plans"][i]["handed_over_s"].get<double>(),
+                ja["plans"][i]["t_s"].get<double>() + 0.5 - 1e-9)
+          << i;
+    }
+  }
+  EXPECT_EQ(read(path("a/trace.csv")), read(path("b/trace.csv")));
+  const Result bad = run("climb --scene wall --latency sometimes --out " + path("c"));
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--latency"), std::string::npos) << bad.err;
 }
 
 TEST_F(ClimbCli, AGoalItCannotReachEndsWithAClearStatusAndNotAFall) {

@@ -21,7 +21,7 @@ TEST(SceneVariants, EveryFamilyIsAStoredScene) {
     const Scene stored = loadScene(FERROCLIMB_SOURCE_DIR "/datasets/scenes/" + family + ".yaml");
     EXPECT_EQ(stored.name, family);
   }
-  EXPECT_EQ(sceneVariantFamilies().size(), 12u);
+  EXPECT_EQ(sceneVariantFamilies().size(), 13u);
 }
 
 TEST(SceneVariants, StartsStandOnBareSteelInTheNominalStance) {
@@ -133,12 +133,13 @@ TEST(SceneVariants, NonSteelStripsAreFeasibleOnlyWhenNarrowerThanAStep) {
   EXPECT_EQ(infeasible, 10);
 }
 
-TEST(SceneVariants, OnlyCornerFamiliesCountAConcaveTransition) {
+TEST(SceneVariants, OnlyCornerFamiliesCountConcaveTransitions) {
   const std::set<std::string> corners = {"ground_to_wall", "wall_to_ceiling", "ceiling_to_wall",
                                          "wall_to_ground"};
   for (const std::string& family : sceneVariantFamilies()) {
     const SceneVariant v = makeSceneVariant(family, 1, 0);
-    EXPECT_EQ(v.concave_transitions, corners.count(family) ? 1 : 0) << family;
+    const int expected = family == "floor_wall_ceiling" ? 2 : corners.count(family) ? 1 : 0;
+    EXPECT_EQ(v.concave_transitions, expected) << family;
     if (family != "non_steel_gap") {
       EXPECT_TRUE(v.feasible) << family;
     }

@@ -239,7 +239,7 @@ TEST(SurfaceMapFromScene, CoversEverySteelFaceOfEveryStoredSceneWithItsNormalIdA
     EXPECT_GT(steel_faces, 0) << scene.name;
     EXPECT_EQ(steel_faces_covered, steel_faces) << scene.name;
   }
-  EXPECT_EQ(scenes, 12);
+  EXPECT_EQ(scenes, 13);
 }
 
 TEST(SurfaceMapFromScene, QualityFollowsMaterialsAndConditionPatches) {

@@ -51,6 +51,9 @@ struct ClimbResult {
   bool success = false;       ///< reached_goal and no fall, no hold
   SimRunResult walk;          ///< the closed loop's record (samples, MPC, the estimate's errors)
   ClimbAgentStats agent;
+  AgentLatency agent_latency = AgentLatency::kMeasured;
+  double agent_fixed_frame_latency_s = 0.0;
+  double agent_fixed_plan_latency_s = 0.0;
   FootholdPlan executed;  ///< the controller's plan at the end (every segment handed over)
   int steps = 0;          ///< steps walked
   /// The walked part of `executed` (its steps walked and the one under way at the end) checked by

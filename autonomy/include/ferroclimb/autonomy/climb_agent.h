@@ -55,7 +55,24 @@ struct ClimbGoal {
   double tolerance_m = 0.1;
 };
 
+/// How long the agent's jobs take in simulated time.
+enum class AgentLatency {
+  /// Each job delivers after its CPU time (the thread's): honest, but a run on a slower or busier
+  /// machine walks differently.
+  kMeasured,
+  /// Each frame after fixed_frame_latency_s, each planning job after fixed_plan_latency_s,
+  /// whatever it took: the same run on every machine. Jobs whose CPU time was longer are counted
+  /// (ClimbAgentStats::late_jobs): with any, the robot got time it would not have had.
+  kFixed,
+};
+const char* toString(AgentLatency latency);
+
 struct ClimbAgentConfig {
+  AgentLatency latency = AgentLatency::kMeasured;
+  /// kFixed: a frame's perception and mapping (measured: 5–10 ms) and a planning job with its look
+  /// (measured: a few ms to seconds when the search fails).
+  double fixed_frame_latency_s = 0.02;
+  double fixed_plan_latency_s = 0.5;
   /// A frame goes into the map at most this often (the camera streams faster; the robot takes
   /// the latest frame when its worker is free).
   double frame_period_s = 0.5;
@@ -128,6 +145,9 @@ struct ClimbPlanRecord {
   /// No plan reached a target: the longest partial sequence was taken (its steps checked).
   bool partial = false;
   int targets_tried = 0;
+  /// Searches of this job the planner's wall-clock guard stopped (their result depends on the
+  /// machine's speed and load, whatever the latency mode).
+  int wall_clock_stops = 0;
   int steps = 0;        ///< steps of the plan found (0 if none)
   int handed_over = 0;  ///< steps of it handed to the controller (0 until handed over)
   double handed_over_s = -1.0;
@@ -142,6 +162,9 @@ struct ClimbAgentStats {
   std::vector<ClimbPlanRecord> plans;
   int replans = 0;  ///< plans handed over after the first
   int looks = 0;    ///< tilts to look farther
+  /// AgentLatency::kFixed: frames and planning jobs whose CPU time was over their fixed latency.
+  int late_frames = 0;
+  int late_plans = 0;
   int support_voxels = 0;
 };
 

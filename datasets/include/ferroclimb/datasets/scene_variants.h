@@ -7,7 +7,7 @@
 //
 // Families are the stored scenes by name: flat_ground, wall, ceiling, ground_to_wall,
 // wall_to_ceiling, ceiling_to_wall, wall_to_ground, non_steel_gap, i_beam, ship_hull_ribs,
-// rusty_patches, tank. What each one varies is listed in scene_variants.cpp.
+// rusty_patches, tank, floor_wall_ceiling. What each one varies is listed in scene_variants.cpp.
 
 #include <cstdint>
 #include <string>
