@@ -4,6 +4,7 @@
 // DIR gets report.json (ARCHITECTURE.md keys), trace.csv, the executed footholds over the perceived
 // map (climb_net.png), the final map (map.png) and the plots of the walk.
 
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <numeric>
@@ -162,6 +163,22 @@ void runClimbCommand(const ClimbArgs& args) {
   map_options.title = "climb " + scene.name + ": the perceived map at the end";
   writeMapImage(*result.map, folder.file("map.png"), map_options);
   pictures.push_back("map.png");
+  if (!result.strip.empty()) {
+    std::vector<RgbImage> images;
+    std::vector<std::string> captions;
+    for (const ClimbFrame& f : result.strip) {
+      images.push_back(f.image);
+      char caption[96];
+      std::snprintf(caption, sizeof(caption), "frame %d, t = %.1f s: %d planes, %d corners",
+                    f.index + 1, f.t_s, f.planes, f.corners);
+      captions.push_back(caption);
+    }
+    writeImageStrip(images, captions, 4,
+                    "climb " + scene.name + ": camera frames with their planes (white outlines, " +
+                        "ids) and corners (red concave, blue convex), evenly spaced",
+                    folder.file("frames.png"));
+    pictures.push_back("frames.png");
+  }
   if (!result.executed.stances.empty()) {
     PlanRequest request;
     request.start = result.executed.stances.front();

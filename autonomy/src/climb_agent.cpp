@@ -91,6 +91,7 @@ struct ClimbAgent::Impl {
   Eigen::Isometry3d look_from_pose = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d look_pose = Eigen::Isometry3d::Identity();
   std::string stop;
+  ClimbAgent::FrameObserver frame_observer;
   // The planning job under way (its plan and its look are one job): started at, CPU so far.
   double job_start_s = 0.0;
   double job_cpu_s = 0.0;
@@ -486,6 +487,10 @@ ClimbAgent::ClimbAgent(const RobotModel& robot, const ClimbAgentConfig& config,
 }
 ClimbAgent::~ClimbAgent() = default;
 
+void ClimbAgent::setFrameObserver(FrameObserver observer) {
+  impl_->frame_observer = std::move(observer);
+}
+
 bool ClimbAgent::wantsFrame(double t_s) const {
   const Impl& d = *impl_;
   return d.stop.empty() && t_s >= d.busy_until_s &&
@@ -513,6 +518,7 @@ void ClimbAgent::frame(const Cloud& cloud_camera, const Eigen::Isometry3d& T_wor
   d.busy_until_s = d.delivery(t_s, cpu2 - cpu0, true);
   if (d.config.latency == AgentLatency::kFixed && cpu2 - cpu0 > d.config.fixed_frame_latency_s)
     ++d.stats.late_frames;
+  if (d.frame_observer) d.frame_observer(t_s, cloud_camera, perception);
 }
 
 void ClimbAgent::tick(double t_s, const ControllerTelemetry& tel, CrawlController& controller) {

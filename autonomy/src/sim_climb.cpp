@@ -27,7 +27,10 @@ class ClimbObserver : public SimRunObserver {
  public:
   ClimbObserver(const RobotModel& robot, const SceneMesh& mesh, const DepthCamera& camera,
                 ClimbAgent& agent, const ClimbOptions& options)
-      : robot_(robot), mesh_(mesh), camera_(camera), agent_(agent), options_(options) {}
+      : robot_(robot), mesh_(mesh), camera_(camera), agent_(agent), options_(options) {
+    agent_.setFrameObserver(
+        [this](double t, const Cloud& cloud, const FramePerception& p) { keepFrame(t, cloud, p); });
+  }
 
   void afterTick(const SimTruth& truth, const ControllerTelemetry& tel,
                  CrawlController& controller) override {
@@ -64,8 +67,30 @@ class ClimbObserver : public SimRunObserver {
   const FootholdPlan& plan() const { return plan_; }
   double render_s() const { return render_s_; }
   const std::vector<Eigen::Vector3d>& observedTruth() const { return observed_truth_; }
+  std::vector<ClimbFrame> takeStrip() { return std::move(strip_); }
 
  private:
+  /// Every stride-th frame drawn small; at twice kClimbStripFrames every other one is dropped
+  /// and the stride doubles, so the kept frames stay evenly spaced over a climb of any length.
+  void keepFrame(double t, const Cloud& cloud, const FramePerception& perception) {
+    const int index = agent_frames_++;
+    if (index % strip_stride_ != 0) return;
+    ClimbFrame f;
+    f.t_s = t;
+    f.index = index;
+    f.planes = static_cast<int>(perception.segmentation.planes.size());
+    f.corners = static_cast<int>(perception.segmentation.corners.size());
+    f.image = drawSegmentationThumbnail(perception.segmentation, cloud, kStripWidth_px);
+    strip_.push_back(std::move(f));
+    if (static_cast<int>(strip_.size()) >= 2 * kClimbStripFrames) {
+      std::vector<ClimbFrame> every_other;
+      for (size_t i = 0; i < strip_.size(); i += 2) every_other.push_back(std::move(strip_[i]));
+      strip_.swap(every_other);
+      strip_stride_ *= 2;
+    }
+  }
+
+  static constexpr int kStripWidth_px = 320;
   void keepTruth(const DepthImage& image, const Eigen::Isometry3d& T_world_camera) {
     const CameraInfo& info = camera_.info();
     for (int v = 0; v < image.height; v += kTruthPixelStride) {
@@ -95,6 +120,9 @@ class ClimbObserver : public SimRunObserver {
   const ClimbOptions& options_;
   CrawlController* controller_ = nullptr;
   int frames_ = 0;
+  int agent_frames_ = 0;
+  int strip_stride_ = 1;
+  std::vector<ClimbFrame> strip_;
   double render_s_ = 0.0;
   std::vector<Eigen::Vector3d> observed_truth_;
   std::unordered_set<uint64_t> truth_cells_;
@@ -161,6 +189,7 @@ ClimbResult runClimb(const Scene& scene, const RobotModel& robot, const ClimbOpt
   result.agent_fixed_frame_latency_s = agent_config.fixed_frame_latency_s;
   result.agent_fixed_plan_latency_s = agent_config.fixed_plan_latency_s;
   result.executed = observer.plan();
+  result.strip = observer.takeStrip();
   result.steps = walk.steps_completed;
   result.render_s = observer.render_s();
   const Eigen::Vector3d p_end =

@@ -9,6 +9,7 @@
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/core/robot_model.h"
 #include "ferroclimb/datasets/scene.h"
+#include "ferroclimb/datasets/scene_mesh.h"
 #include "ferroclimb/locomotion/crawl_controller.h"
 #include "ferroclimb/locomotion/crawl_generator.h"
 #include "ferroclimb/sim/sim_world.h"
@@ -30,6 +31,10 @@ const SceneGoal& runGoal(const Scene& scene, const std::string& goal_name) {
     throw InputError(scene.source_file + ": the scene has no goal to walk to");
   const SceneGoal* goal = goal_name.empty() ? &scene.goals.front() : scene.findGoal(goal_name);
   if (goal == nullptr) throw InputError(scene.source_file + ": no goal named '" + goal_name + "'");
+  // No body reaches a goal inside a solid: the scene is wrong, not the run.
+  if (SceneMesh(scene).inside(goal->base_position_world)) {
+    throw InputError(scene.source_file + ": goal '" + goal->name + "' lies inside a solid");
+  }
   const SceneStance& start = scene.stances.front();
   if (!start.feet_world) {
     throw InputError(scene.source_file + ": stance '" + start.name +

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "ferroclimb/core/atomic_file.h"
+#include "ferroclimb/core/errors.h"
 #include "segment_geometry.h"
 
 namespace ferroclimb {
@@ -54,9 +55,12 @@ void projectUnorganized(const PlaneSegmentation& seg, const pcl::PointCloud<pcl:
 
 }  // namespace
 
-void writeSegmentationImage(const PlaneSegmentation& input_seg,
-                            const pcl::PointCloud<pcl::PointXYZ>& input_cloud,
-                            const std::string& png_path) {
+namespace {
+
+// The segmentation over the depth image, its outlines, corners and ids; with a legend of
+// legend_w pixels on the right when legend_w > 0.
+cv::Mat drawSegmentation(const PlaneSegmentation& input_seg,
+                         const pcl::PointCloud<pcl::PointXYZ>& input_cloud, int legend_w) {
   PlaneSegmentation projected_seg;
   pcl::PointCloud<pcl::PointXYZ> projected_cloud;
   const bool organized = input_seg.height > 1;
@@ -64,7 +68,6 @@ void writeSegmentationImage(const PlaneSegmentation& input_seg,
   const PlaneSegmentation& seg = organized ? input_seg : projected_seg;
   const pcl::PointCloud<pcl::PointXYZ>& cloud = organized ? input_cloud : projected_cloud;
   const int W = seg.width, H = seg.height;
-  const int legend_w = 300;
   cv::Mat img(H, W + legend_w, CV_8UC3, cv::Scalar(30, 30, 30));
   float zmin = 1e9f, zmax = 0.0f;
   for (const auto& p : cloud.points) {
@@ -126,6 +129,7 @@ void writeSegmentationImage(const PlaneSegmentation& input_seg,
       cv::line(img, project(c.start), project(c.end), colour, 3, cv::LINE_AA);
     }
   }
+  if (legend_w <= 0) return img;
   // Legend.
   int y = 20;
   auto text = [&](const std::string& s, cv::Scalar colour = cv::Scalar(230, 230, 230)) {
@@ -148,7 +152,66 @@ void writeSegmentationImage(const PlaneSegmentation& input_seg,
                   plane.normal.x(), plane.normal.y(), plane.normal.z(), plane.d, plane.area_m2);
     text(buf);
   }
+  return img;
+}
+
+}  // namespace
+
+void writeSegmentationImage(const PlaneSegmentation& segmentation,
+                            const pcl::PointCloud<pcl::PointXYZ>& cloud,
+                            const std::string& png_path) {
+  const cv::Mat img = drawSegmentation(segmentation, cloud, 300);
   writeFileAtomically(png_path, [&](const std::string& tmp) { return cv::imwrite(tmp, img); });
+}
+
+RgbImage drawSegmentationThumbnail(const PlaneSegmentation& segmentation,
+                                   const pcl::PointCloud<pcl::PointXYZ>& cloud, int width) {
+  const cv::Mat full = drawSegmentation(segmentation, cloud, 0);
+  RgbImage out;
+  if (full.empty() || width <= 0) return out;
+  cv::Mat small;
+  const double scale = std::min(1.0, static_cast<double>(width) / full.cols);
+  cv::resize(full, small, cv::Size(), scale, scale, cv::INTER_AREA);
+  cv::Mat rgb;
+  cv::cvtColor(small, rgb, cv::COLOR_BGR2RGB);
+  out.width = rgb.cols;
+  out.height = rgb.rows;
+  out.rgb.assign(rgb.data, rgb.data + size_t(rgb.total()) * 3);
+  return out;
+}
+
+void writeImageStrip(const std::vector<RgbImage>& images, const std::vector<std::string>& captions,
+                     int per_row, const std::string& title, const std::string& png_path) {
+  if (images.empty() || per_row <= 0) throw RunError(png_path + ": no frames to draw");
+  int cell_w = 0, cell_h = 0;
+  for (const RgbImage& im : images) {
+    cell_w = std::max(cell_w, im.width);
+    cell_h = std::max(cell_h, im.height);
+  }
+  const int caption_h = 22, title_h = 30, gap = 6;
+  const int n = static_cast<int>(images.size());
+  const int cols = std::min(per_row, n), rows = (n + per_row - 1) / per_row;
+  cv::Mat strip(title_h + rows * (cell_h + caption_h + gap), cols * (cell_w + gap) + gap, CV_8UC3,
+                cv::Scalar(250, 250, 250));
+  cv::putText(strip, title, cv::Point(gap, 20), cv::FONT_HERSHEY_SIMPLEX, 0.55,
+              cv::Scalar(30, 30, 30), 1, cv::LINE_AA);
+  for (int i = 0; i < n; ++i) {
+    const RgbImage& im = images[i];
+    const int x = gap + (i % per_row) * (cell_w + gap);
+    const int y = title_h + (i / per_row) * (cell_h + caption_h + gap);
+    if (im.width > 0 && im.height > 0 &&
+        im.rgb.size() == size_t(im.width) * size_t(im.height) * 3) {
+      const cv::Mat rgb(im.height, im.width, CV_8UC3, const_cast<uint8_t*>(im.rgb.data()));
+      cv::Mat bgr;
+      cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+      bgr.copyTo(strip(cv::Rect(x, y, im.width, im.height)));
+    }
+    if (i < static_cast<int>(captions.size())) {
+      cv::putText(strip, captions[i], cv::Point(x, y + cell_h + 16), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                  cv::Scalar(30, 30, 30), 1, cv::LINE_AA);
+    }
+  }
+  writeFileAtomically(png_path, [&](const std::string& tmp) { return cv::imwrite(tmp, strip); });
 }
 
 }  // namespace ferroclimb

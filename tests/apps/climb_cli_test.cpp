@@ -15,6 +15,19 @@ namespace {
 
 class ClimbCli : public ProgramTest {};
 
+/// The stored wall scene with `goal_yaml` (indented goal entries) added to its goals.
+std::string withGoal(const std::string& goal_yaml) {
+  std::ifstream in(std::string(FERROCLIMB_SOURCE_DIR) + "/datasets/scenes/wall.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string yaml = text.str();
+  const std::string goals = "goals:\n";
+  const size_t at = yaml.find(goals);
+  if (at == std::string::npos) return yaml;
+  yaml.insert(at + goals.size(), goal_yaml);
+  return yaml;
+}
+
 TEST_F(ClimbCli, ClimbsTheWallFromAnEmptyMapAndWritesTheReportAndPictures) {
   const Result r = run("climb --scene wall --goal near --time-limit 40 --out " + path("out"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -51,7 +64,8 @@ TEST_F(ClimbCli, ClimbsTheWallFromAnEmptyMapAndWritesTheReportAndPictures) {
   const Result check =
       run("plan --check " + path("out/executed_plan.json") + " --scene wall --goal near");
   EXPECT_EQ(check.exit_code, 0) << check.err << check.out;
-  for (const char* f : {"map.png", "climb_net.png", "contact_forces.png", "body_trajectory.png"}) {
+  for (const char* f :
+       {"map.png", "climb_net.png", "frames.png", "contact_forces.png", "body_trajectory.png"}) {
     EXPECT_GT(pngSize(path(std::string("out/") + f)).first, 0) << f;
   }
   EXPECT_NE(r.out.find("report.json"), std::string::npos);
@@ -90,17 +104,8 @@ TEST_F(ClimbCli, FixedLatencyClimbsRepeatExactly) {
 
 TEST_F(ClimbCli, AGoalItCannotReachEndsWithAClearStatusAndNotAFall) {
   // The wall with a goal 1 m out in the air in front of it: no surface is ever seen there.
-  std::ifstream in(std::string(FERROCLIMB_SOURCE_DIR) + "/datasets/scenes/wall.yaml");
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string yaml = text.str();
-  const std::string goals = "goals:\n";
-  const size_t at = yaml.find(goals);
-  ASSERT_NE(at, std::string::npos);
-  yaml.insert(at + goals.size(),
-              "  in_the_air:\n    base_position: [-1.2, 0.0, 1.6]\n    base_normal: [-1.0, 0.0, "
-              "0.0]\n    tolerance_m: 0.1\n");
-  write(path("air.yaml"), yaml);
+  write(path("air.yaml"), withGoal("  in_the_air:\n    base_position: [-1.2, 0.0, 1.6]\n"
+                                   "    base_normal: [-1.0, 0.0, 0.0]\n    tolerance_m: 0.1\n"));
   const Result r = run("climb --scene " + path("air.yaml") +
                        " --goal in_the_air --time-limit 40 --quiet --out " + path("out"));
   EXPECT_EQ(r.exit_code, 1) << r.err;
@@ -118,7 +123,40 @@ TEST_F(ClimbCli, BadInputExitsTwoAndLeavesNothing) {
   expectBadInput("climb --scene wall --time-limit -5 --out " + path("out"), "--time-limit");
   expectBadInput("climb --scene wall --time-limit nan --out " + path("out"), "--time-limit");
   expectBadInput("climb --scene wall --state legs --out " + path("out"), "--state");
+  // A goal inside the wall's plate: no body gets there.
+  write(path("buried.yaml"), withGoal("  buried:\n    base_position: [0.01, 0.0, 1.5]\n"
+                                      "    base_normal: [-1.0, 0.0, 0.0]\n    tolerance_m: 0.1\n"));
+  expectBadInput("climb --scene " + path("buried.yaml") + " --goal buried --out " + path("out"),
+                 "inside a solid");
   expectNothingNamed("out");
+}
+
+TEST_F(ClimbCli, ASceneWithoutVisibleSteelEndsInNoPathWithItsReason) {
+  // The robot stands on a steel plate no larger than its stance, with nothing around it: the
+  // camera sees no surface ahead, so there is nowhere to plan to. (A smooth concrete floor around
+  // the plate would not do: the camera cannot tell it from steel, the robot walks onto it and its
+  // pads slip — a safe hold, the case a touchdown test is for.)
+  write(
+      path("plate.yaml"),
+      "format: 1\nname: lone_plate\ndescription: a steel plate under the robot, nothing else\n"
+      "gravity: [0.0, 0.0, -9.81]\nsolids:\n"
+      "  - {name: plate, shape: box, center: [0.0, 0.0, -0.005], size: [0.72, 0.72, 0.01], "
+      "material: steel}\n"
+      "stances:\n  start:\n    base_position: [0.0, 0.0, 0.12]\n"
+      "    base_rpy_deg: [0.0, 0.0, 0.0]\n    feet:\n      LF: [0.31, 0.31, 0.0]\n"
+      "      RF: [0.31, -0.31, 0.0]\n      LH: [-0.31, 0.31, 0.0]\n      RH: [-0.31, -0.31, 0.0]\n"
+      "goals:\n  across:\n    base_position: [2.0, 0.0, 0.1]\n    base_normal: [0.0, 0.0, 1.0]\n"
+      "    tolerance_m: 0.1\n");
+  const Result r =
+      run("climb --scene " + path("plate.yaml") + " --time-limit 40 --quiet --out " + path("out"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const auto j = nlohmann::json::parse(read(path("out/report.json")));
+  EXPECT_EQ(j["status"], "no_path") << j["reason"];
+  EXPECT_FALSE(j["fell"].get<bool>());
+  EXPECT_FALSE(j["reached_goal"].get<bool>());
+  // One line on stderr, naming the outcome and why.
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("no_path"), std::string::npos) << r.err;
 }
 
 }  // namespace

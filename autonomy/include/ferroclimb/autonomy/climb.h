@@ -16,6 +16,7 @@
 #include "ferroclimb/closed_loop/sim_run.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
 #include "ferroclimb/mapping/map_evaluation.h"
+#include "ferroclimb/perception/segmentation_image.h"
 
 namespace ferroclimb {
 
@@ -31,6 +32,15 @@ struct ClimbOptions {
   std::string camera_config;
   int render_threads = 2;
   ClimbAgentConfig agent;
+};
+
+/// A frame the agent took, drawn small with its planes and corners (the climb's frame strip).
+struct ClimbFrame {
+  double t_s = 0.0;
+  int index = 0;  ///< of the agent's frames
+  int planes = 0;
+  int corners = 0;
+  RgbImage image;
 };
 
 /// One surface change of the executed plan (core/plan_transitions.h): its steps and the simulated
@@ -71,7 +81,13 @@ struct ClimbResult {
   /// The final map against the scene's true surfaces (coverage of what the frames saw).
   SurfaceAccuracy map_accuracy;
   std::shared_ptr<const SurfaceMap> map;
+  /// Evenly spaced frames of the climb (between kClimbStripFrames and twice that many once the
+  /// climb has taken as many), in order.
+  std::vector<ClimbFrame> strip;
 };
+
+/// The frame strip keeps about this many frames.
+constexpr int kClimbStripFrames = 8;
 
 /// Throws InputError for a bad scene, goal or option (naming it), RunError if the run cannot
 /// start.

@@ -31,6 +31,7 @@
 //    hold's cause.
 
 #include <Eigen/Geometry>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -175,6 +176,12 @@ class ClimbAgent {
   ~ClimbAgent();
   ClimbAgent(const ClimbAgent&) = delete;
   ClimbAgent& operator=(const ClimbAgent&) = delete;
+
+  /// Called by frame() with each frame and its perception, after the job's CPU time is taken:
+  /// for pictures of what the robot saw, not for the robot's own work.
+  using FrameObserver =
+      std::function<void(double t_s, const Cloud& cloud_camera, const FramePerception& perception)>;
+  void setFrameObserver(FrameObserver observer);
 
   /// Whether the worker is free and a frame is due at t.
   bool wantsFrame(double t_s) const;

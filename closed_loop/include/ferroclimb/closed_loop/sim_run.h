@@ -211,8 +211,8 @@ struct SimRunResult {
 };
 
 /// The goal a run of `scene` goes to (`goal_name`, empty: the first) from the scene's first
-/// stance,
-/// which must give its feet. InputError naming the scene file otherwise.
+/// stance, which must give its feet; the goal's body position must not lie inside a solid.
+/// InputError naming the scene file otherwise.
 const SceneGoal& runGoal(const Scene& scene, const std::string& goal_name);
 
 /// Percentile p (0..1, linear interpolation) of `values`; 0 without values. What every
