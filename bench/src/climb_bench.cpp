@@ -438,7 +438,7 @@ int runClimbBench(const std::vector<std::string>& args) {
   bool any_fell = false;
   std::map<pid_t, Run> running;
   auto startNext = [&](Run run) {
-    fs::remove(run.log, ec);
+    if (run.next == 0) fs::remove(run.log, ec);  // a chain's commands share one log
     run.started = Clock::now();
     run.pid = spawn(run.commands[run.next], run.log);
     running.emplace(run.pid, std::move(run));

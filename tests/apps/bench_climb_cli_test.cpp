@@ -45,6 +45,10 @@ TEST_F(BenchClimbCli, ClimbsAVariantBesideItsKnownMapWalk) {
   const auto walk = nlohmann::json::parse(read(path("out/known_map/wall_0/walk/report.json")));
   EXPECT_EQ(baseline["steps"], walk["steps"]);
   EXPECT_EQ(baseline["status"] == "goal", walk["goal_reached"].get<bool>());
+  // Both commands of the baseline wrote into its log.
+  const std::string log = read(path("out/known_map/wall_0.log"));
+  EXPECT_NE(log.find("plan: found"), std::string::npos) << log;
+  EXPECT_NE(log.find("sim: "), std::string::npos) << log;
   // The family's tally is the row's.
   const auto& f = j["families"]["wall"];
   EXPECT_EQ(f["variants"], 1);
