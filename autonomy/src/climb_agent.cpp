@@ -7,6 +7,7 @@
 #include <limits>
 #include <unordered_set>
 
+#include "cell_key.h"
 #include "ferroclimb/closed_loop/sim_run.h"
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/locomotion/crawl_controller.h"
@@ -182,11 +183,6 @@ struct ClimbAgent::Impl {
     // Body positions over seen surface at the nominal height and farther off it (near a corner
     // the body stands tilted between the two surfaces, farther from each), one per 3 cm cell.
     std::unordered_set<uint64_t> cells;
-    auto cellOf = [](const Eigen::Vector3d& p) {
-      const Eigen::Vector3i k = (p / 0.03).array().floor().cast<int>();
-      return (uint64_t(uint32_t(k.x()) & 0x1fffff) << 42) |
-             (uint64_t(uint32_t(k.y()) & 0x1fffff) << 21) | uint64_t(uint32_t(k.z()) & 0x1fffff);
-    };
     for (const SurfaceVoxel& v :
          map.surfaceVoxels(Eigen::AlignedBox3d(p_body - Eigen::Vector3d::Constant(r),
                                                p_body + Eigen::Vector3d::Constant(r)),
@@ -199,7 +195,7 @@ struct ClimbAgent::Impl {
         if ((body - p_body).norm() > r) continue;
         const double to_goal = (goal.position_world - body).norm();
         if (to_goal > now_to_goal - config.min_progress_m) continue;
-        if (!cells.insert(cellOf(body)).second) continue;
+        if (!cells.insert(autonomy_detail::cellKey(body, 0.03)).second) continue;
         candidates.push_back({to_goal, body});
       }
     }
@@ -351,8 +347,6 @@ struct ClimbAgent::Impl {
     job_cpu_s = cpu;
     busy_until_s = delivery(t, cpu, false);
     ready_s = busy_until_s;
-    if (config.latency == AgentLatency::kFixed && cpu > config.fixed_plan_latency_s)
-      ++stats.late_plans;
     frames_since_plan = 0;
   }
 
@@ -442,13 +436,8 @@ struct ClimbAgent::Impl {
     compute_s += cpu;
     stats.planning_ms.back() += 1e3 * cpu;
     stats.plans.back().cpu_ms += 1e3 * cpu;
-    const bool was_late = job_cpu_s > config.fixed_plan_latency_s;
     job_cpu_s += cpu;
     busy_until_s = delivery(job_start_s, job_cpu_s, false);
-    if (config.latency == AgentLatency::kFixed && !was_late &&
-        job_cpu_s > config.fixed_plan_latency_s) {
-      ++stats.late_plans;
-    }
     if (!T) return;
     if (!controller.replacePlan(standingShift(current.stances.back(), T0, *T), last).empty())
       return;
@@ -539,6 +528,9 @@ void ClimbAgent::tick(double t_s, const ControllerTelemetry& tel, CrawlControlle
   d.plan(t_s, tel, controller);
   // Nothing to walk and standing: look farther before trying again.
   if (!d.pending && d.stop.empty() && standing) d.startLook(t_s, controller);
+  // The job (the plan and its look) is done: did it take longer than its fixed time?
+  if (d.config.latency == AgentLatency::kFixed && d.job_cpu_s > d.config.fixed_plan_latency_s)
+    ++d.stats.late_plans;
 }
 
 bool ClimbAgent::goalSegmentWalked(const CrawlController& controller) const {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <unordered_set>
 
+#include "cell_key.h"
 #include "ferroclimb/autonomy/climb.h"
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/core/plan_transitions.h"
@@ -104,11 +105,8 @@ class ClimbObserver : public SimRunObserver {
                                                                    (v - info.cy) / info.fy * z, z);
         // One point per cell of half the map's resolution: what was seen, not how often (a long
         // climb's frames would otherwise grow this without bound).
-        const Eigen::Vector3i k = (p / kTruthCell_m).array().floor().cast<int>();
-        const uint64_t key = (uint64_t(uint32_t(k.x()) & 0x1fffff) << 42) |
-                             (uint64_t(uint32_t(k.y()) & 0x1fffff) << 21) |
-                             uint64_t(uint32_t(k.z()) & 0x1fffff);
-        if (truth_cells_.insert(key).second) observed_truth_.push_back(p);
+        if (truth_cells_.insert(autonomy_detail::cellKey(p, kTruthCell_m)).second)
+          observed_truth_.push_back(p);
       }
     }
   }

@@ -167,13 +167,14 @@ struct Variant {
   std::string name;
   std::string scene_file;
   double time_limit_s = 0.0;
+  bool feasible = true;  ///< by construction (SceneVariant::feasible)
   // Results, filled as the runs end.
   nlohmann::json climb;     ///< the climb's row (null until it ended)
   nlohmann::json baseline;  ///< the baseline's row
 };
 
-/// A child process chain: `commands` in order, the next one started when the previous one ended
-/// with an exit code in `go_on` (else the chain stops there).
+/// A child process chain: `commands` in order, the next one started when the previous one exited
+/// 0 (else the chain stops there).
 struct Run {
   size_t variant = 0;
   bool is_climb = true;
@@ -253,13 +254,18 @@ nlohmann::json baselineRow(const Run& run, const std::string& dir) {
   if (r.is_null()) return {{"status", "crashed"}, {"reason", "sim wrote no report"}};
   const bool fell = r.value("fell", false);
   const std::string failure = r.value("failure", "");
-  std::string status = "time_limit";
-  if (r.value("goal_reached", false) && failure.empty())
+  // time_limit only when nothing else ended the walk; a plan walked to its end short of the goal
+  // is "stopped".
+  std::string status = "stopped";
+  if (r.value("goal_reached", false) && failure.empty()) {
     status = "goal";
-  else if (fell)
+  } else if (fell) {
     status = "fell";
-  else if (failure.find("hold") != std::string::npos)
+  } else if (failure.rfind("safe hold", 0) == 0) {
     status = "hold";
+  } else if (failure.empty()) {
+    status = "time_limit";
+  }
   return {{"status", status},
           {"reason", failure},
           {"fell", fell},
@@ -335,6 +341,7 @@ nlohmann::json benchJson(const Options& o, const std::vector<Variant>& variants,
   for (const Variant& v : variants) {
     nlohmann::json row = v.climb.is_null() ? nlohmann::json{{"variant", v.name}} : v.climb;
     row["scene_file"] = v.scene_file;
+    row["feasible"] = v.feasible;
     row["baseline"] = v.baseline;
     rows.push_back(row);
   }
@@ -393,6 +400,7 @@ int runClimbBench(const std::vector<std::string>& args) {
       v.name = family + "_" + std::to_string(i);
       v.scene_file = o.out + "/variants/" + v.name + ".yaml";
       v.time_limit_s = o.time_limit_s * std::max(1, sv.concave_transitions);
+      v.feasible = sv.feasible;
       writeTextAtomically(v.scene_file, sv.yaml);
       variants.push_back(v);
     }

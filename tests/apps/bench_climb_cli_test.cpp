@@ -26,6 +26,7 @@ TEST_F(BenchClimbCli, ClimbsAVariantBesideItsKnownMapWalk) {
   ASSERT_EQ(j["runs"].size(), 1u);
   const auto& row = j["runs"][0];
   EXPECT_EQ(row["family"], "wall");
+  EXPECT_EQ(row["feasible"], true);
   EXPECT_EQ(row["seed"], 3);  // variant 0 climbs with the bench's seed
   // The row is the climb's own report, read back.
   const auto report = nlohmann::json::parse(read(path("out/climb/wall_0/report.json")));
@@ -39,7 +40,7 @@ TEST_F(BenchClimbCli, ClimbsAVariantBesideItsKnownMapWalk) {
   EXPECT_TRUE(statuses.count(row["status"].get<std::string>())) << row.dump();
   // The baseline: the known-map plan and its walk, in their own folder.
   const auto& baseline = row["baseline"];
-  const std::set<std::string> walked = {"goal", "fell", "hold", "time_limit"};
+  const std::set<std::string> walked = {"goal", "fell", "hold", "time_limit", "stopped"};
   ASSERT_TRUE(walked.count(baseline["status"].get<std::string>())) << baseline.dump();
   EXPECT_TRUE(fs::exists(path("out/known_map/wall_0/plan.json")));
   const auto walk = nlohmann::json::parse(read(path("out/known_map/wall_0/walk/report.json")));

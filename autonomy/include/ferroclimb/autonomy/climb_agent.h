@@ -63,7 +63,8 @@ enum class AgentLatency {
   kMeasured,
   /// Each frame after fixed_frame_latency_s, each planning job after fixed_plan_latency_s,
   /// whatever it took: the same run on every machine. Jobs whose CPU time was longer are counted
-  /// (ClimbAgentStats::late_jobs): with any, the robot got time it would not have had.
+  /// (ClimbAgentStats::late_frames, late_plans): with any, the robot got time it would not have
+  /// had.
   kFixed,
 };
 const char* toString(AgentLatency latency);
