@@ -71,6 +71,7 @@ PlanFile readPlanFile(const std::string& path) {
       st.to.quality = js.value("quality", 1.0);
       st.T_world_base = pose(js.at("body"), path, "steps.body");
       st.swing_clearance_m = js.value("swing_clearance_m", 0.0);
+      st.magnetise_before_shift = js.value("magnetise_before_shift", false);
       if (!std::isfinite(st.swing_clearance_m) || st.swing_clearance_m < 0.0 ||
           st.swing_clearance_m > 0.5)
         throw InputError(path + ": steps: swing_clearance_m must be in [0, 0.5] m");
@@ -142,6 +143,7 @@ nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::
          {"tilt_margin_rad", s.tilt_margin_rad},
          {"landing_tilt_rad", landingTilt_rad(robot, s, r.plan.stances[k + 1].q[index(s.leg)])}});
     if (s.swing_clearance_m > 0.0) steps.back()["swing_clearance_m"] = s.swing_clearance_m;
+    if (s.magnetise_before_shift) steps.back()["magnetise_before_shift"] = true;
   }
   const bool found = r.status == PlanStatus::kFound;
   nlohmann::json start = poseJson(req.start.T_world_base);

@@ -55,10 +55,13 @@ magnet:                           # (P) OpenGrab EPM v3, custom electronics, pre
   switch_on_s: 0.18
   switch_off_s: 0.35
   pulses_for_full_force: 2
+  touchdown_press_N: 20           # (A) a landed pad is pressed this hard along its normal until its magnet
+                                  # holds (the MPC's touchdown bound); the planner and the checker hold each
+                                  # landing stance with it and without that magnet (docs/PLANNER.md)
   max_adhesion_N: 380             # bare magnet on flat S235JR steel
   normal_hold_N: 280              # with the friction ring
   lateral_hold_N: 160             # with the friction ring; friction coefficient = 160 / 280
-  pad_radius_m: 0.03              # (A) magnet face with its friction ring (the simulator's pad: 60 mm square); the
+  pad_radius_m: 0.03              # (A) magnet face with its friction ring (the simulator: a disc on 8 rim contacts); the
                                   # planner rates a foothold by the lowest adhesion under the whole pad
   status_period_s: 0.5            # uavcan.equipment.hardpoint.Status
   dronecan_command_id: 1070       # uavcan.equipment.hardpoint.Command

@@ -117,6 +117,7 @@ RobotModel RobotModel::load(const std::string& path) {
   mp.switch_off_s = magnet.getPositive("switch_off_s");
   mp.pulses_for_full_force = magnet.getInt("pulses_for_full_force");
   if (mp.pulses_for_full_force < 1) magnet.fail("pulses_for_full_force", "must be >= 1");
+  mp.touchdown_press_N = magnet.getPositive("touchdown_press_N", /*allow_zero=*/true);
   mp.max_adhesion_N = magnet.getPositive("max_adhesion_N");
   mp.normal_hold_N = magnet.getPositive("normal_hold_N");
   mp.lateral_hold_N = magnet.getPositive("lateral_hold_N");

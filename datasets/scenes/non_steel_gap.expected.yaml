@@ -3,5 +3,5 @@
 # lower bounds (docs/PLANNER.md defines them). Every found plan must also pass the independent checker.
 format: 1
 plans:
-  - {goal: across_wood, status: found, steps: [10, 16], min_stability_margin: 0.3, min_adhesion_margin: 0.3}
+  - {goal: across_wood, status: found, steps: [10, 16], min_stability_margin: 0.12, min_adhesion_margin: 0.17}  # were 0.3 / 0.3; the landing stance counts: the landed pad pressed with 20 N, its magnet not yet on (2026-12-24)
   - {goal: across_aluminium, status: no_path}

@@ -3,4 +3,4 @@
 # lower bounds (docs/PLANNER.md defines them). Every found plan must also pass the independent checker.
 format: 1
 plans:
-  - {goal: top, status: found, steps: [20, 30], min_stability_margin: 0.1, min_adhesion_margin: 0.2}
+  - {goal: top, status: found, steps: [20, 30], min_stability_margin: 0.1, min_adhesion_margin: 0.1}  # adhesion was 0.2; the landing stance counts: the landed pad pressed with 20 N, its magnet not yet on (2026-12-24)

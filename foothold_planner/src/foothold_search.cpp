@@ -234,6 +234,10 @@ class CrawlSearch {
           world_.evaluateShift(cur.T_world_base, poses_[last_], cur, g_, stability_);
       if (fin.ok) {
         out_.plan.T_world_base_final = poses_[last_];
+        if (!out_.plan.steps.empty()) {
+          PlanStep& landed = out_.plan.steps.back();
+          landed.magnetise_before_shift = !shiftHoldsMagnetising(cur, poses_[last_], landed.leg);
+        }
         trace("stance " + std::to_string(step) + ": the body shifts to the end of the path");
         return true;
       }
@@ -322,6 +326,16 @@ class CrawlSearch {
     }
     return fallback;
   }
+  // Whether the shift from cur's pose to T also holds, with the preferred margins (the shift
+  // moves: statics alone leave the MPC too little), while the foot that landed last (`landed`) is
+  // pressed with its magnet still switching on; otherwise the body waits for that magnet
+  // (PlanStep::magnetise_before_shift).
+  bool shiftHoldsMagnetising(const PlanStance& cur, const Eigen::Isometry3d& T, Leg landed) {
+    ++out_.stats.shift_checks;
+    const StanceEvaluation ev =
+        world_.evaluateShift(cur.T_world_base, T, cur, g_, stability_, index(landed));
+    return ev.ok && comfortable(ev);
+  }
   bool comfortable(const StanceEvaluation& ev) const {
     return ev.stability_margin >= cfg_.preferred_margin &&
            ev.adhesion_margin >= cfg_.preferred_margin;
@@ -343,6 +357,9 @@ class CrawlSearch {
       return false;
     }
     const Eigen::Isometry3d& T = poses_[j];
+    // The step before this one landed a foot whose magnet may still be switching on when this
+    // shift begins.
+    const bool hold_before = step > 0 && !shiftHoldsMagnetising(cur, T, out_.plan.steps.back().leg);
     // Candidates: the map's surface voxels in the leg's workspace, ranked by the life they give
     // the foot (how far the body can go on along the path with the foot still reachable), then by
     // their distance to the leg's nominal foot landing_lookahead_m further on and their lateral
@@ -453,6 +470,11 @@ class CrawlSearch {
       after.feet[li] = f;
       after.q = st.q;
       const Transition saved = transition_;
+      bool saved_hold = false;
+      if (step > 0) {
+        saved_hold = out_.plan.steps.back().magnetise_before_shift;
+        out_.plan.steps.back().magnetise_before_shift = hold_before;
+      }
       bool overrun = false;
       transition_ = transitionAfter(cur, li, f, step, overrun);
       ++tried;
@@ -480,6 +502,7 @@ class CrawlSearch {
       }
       out_.plan.steps.pop_back();
       out_.plan.stances.pop_back();
+      if (step > 0) out_.plan.steps.back().magnetise_before_shift = saved_hold;
       transition_ = saved;
       if (backjump_to_ == step) backjump_to_ = -1;  // backed up to here: try the alternatives
       return !halted();
@@ -531,8 +554,10 @@ class CrawlSearch {
       after.q[li] = c.q;
       std::array<bool, kNumLegs> continuous = kAllContinuous;
       continuous[li] = false;  // the swing leg lands on whichever branch fits
+      // Just landed: the new foot is pressed, its magnet not yet on (the next shift, from this
+      // pose, checks the stance with all four magnets holding).
       const StanceEvaluation st =
-          world_.evaluateStance(after, kAllSupport, g_, stability_, continuous);
+          world_.evaluateStance(after, kAllSupport, g_, stability_, continuous, li);
       if (!st.ok) {
         reject(leg, step, p, st.failure);
         ++failed[static_cast<int>(st.failure)];

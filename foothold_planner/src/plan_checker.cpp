@@ -189,7 +189,7 @@ class Checker {
   bool support(int step, const Eigen::Isometry3d& T, const std::array<Foothold, kNumLegs>& feet,
                const std::array<bool, kNumLegs>& support,
                std::array<std::optional<Eigen::Vector3d>, kNumLegs>& q_prev,
-               const Eigen::Vector3d& gravity) {
+               const Eigen::Vector3d& gravity, int magnetising = -1) {
     ++report_.poses_checked;
     if (!bodyClear(T)) {
       issue(step, "body at " + fmt(T.translation()) + " collides with the structure");
@@ -220,6 +220,10 @@ class Checker {
       q[i] = *qi;
       q_prev[i] = *qi;
       contacts[i] = {feet[i].p_world, feet[i].n_world.normalized(), *quality};
+      if (i == magnetising) {
+        contacts[i].quality = 0.0;
+        contacts[i].min_push_N = robot_.magnet().touchdown_press_N;
+      }
     }
     const StaticStabilityResult r = stability_.evaluate(T, q, contacts, support, gravity);
     if (!r.feasible) {
@@ -236,14 +240,14 @@ class Checker {
   bool shift(int step, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
              const std::array<Foothold, kNumLegs>& feet,
              std::array<std::optional<Eigen::Vector3d>, kNumLegs>& q_prev,
-             const Eigen::Vector3d& gravity) {
+             const Eigen::Vector3d& gravity, int magnetising = -1) {
     const double dist = (b.translation() - a.translation()).norm();
     const double angle = Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
     const int n =
         std::max(1, static_cast<int>(std::ceil(std::max(dist / 0.01, angle / (2.0 * kPi / 180)))));
     for (int k = 0; k <= n; ++k) {
       if (!support(step, interpolateBodyPose(a, b, static_cast<double>(k) / n), feet,
-                   {true, true, true, true}, q_prev, gravity))
+                   {true, true, true, true}, q_prev, gravity, magnetising))
         return false;
     }
     return true;
@@ -350,10 +354,17 @@ class Checker {
     std::array<std::optional<Eigen::Vector3d>, kNumLegs> q_prev;
     const auto& st = plan.stances;
     shift(-1, st[0].T_world_base, st[0].T_world_base, st[0].feet, q_prev, gravity);
+    // A shift that starts as soon as the step before it landed carries that foot pressed, its
+    // magnet still switching on; after a step marked magnetise_before_shift the body waits.
+    auto magnetising = [&](size_t step) {
+      if (step == 0) return -1;
+      const PlanStep& landed = plan.steps[step - 1];
+      return landed.magnetise_before_shift ? -1 : index(landed.leg);
+    };
     for (size_t k = 0; k < plan.steps.size(); ++k) {
       const PlanStep& s = plan.steps[k];
       const int ki = static_cast<int>(k);
-      shift(ki, st[k].T_world_base, s.T_world_base, st[k].feet, q_prev, gravity);
+      shift(ki, st[k].T_world_base, s.T_world_base, st[k].feet, q_prev, gravity, magnetising(k));
       std::array<bool, kNumLegs> three = {true, true, true, true};
       three[index(s.leg)] = false;
       support(ki, s.T_world_base, st[k].feet, three, q_prev, gravity);
@@ -364,10 +375,14 @@ class Checker {
         swing(ki, s, touchdown->ankle_world, plan.swingClearance_m(s), lift_off_q);
       }
       q_prev[index(s.leg)] = q_landed;
-      support(ki, s.T_world_base, st[k + 1].feet, {true, true, true, true}, q_prev, gravity);
+      // Landed: its pad pressed by the controller until its magnet holds, which the other feet
+      // must carry (the next shift checks the stance with the four magnets on).
+      support(ki, s.T_world_base, st[k + 1].feet, {true, true, true, true}, q_prev, gravity,
+              index(s.leg));
     }
     const int fin = static_cast<int>(plan.steps.size());
-    shift(fin, st.back().T_world_base, plan.T_world_base_final, st.back().feet, q_prev, gravity);
+    shift(fin, st.back().T_world_base, plan.T_world_base_final, st.back().feet, q_prev, gravity,
+          magnetising(plan.steps.size()));
     if (goal) {
       const double d = (plan.T_world_base_final.translation() - goal->position_world).norm();
       if (d > goal->tolerance_m)

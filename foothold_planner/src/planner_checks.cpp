@@ -276,8 +276,9 @@ StanceEvaluation MapWorld::evaluateStance(const PlanStance& stance,
                                           const std::array<bool, kNumLegs>& support,
                                           const Eigen::Vector3d& gravity_world,
                                           const StaticStabilityChecker& stability,
-                                          const std::array<bool, kNumLegs>& continuous) const {
-  return evaluate(stance, support, gravity_world, stability, continuous, true);
+                                          const std::array<bool, kNumLegs>& continuous,
+                                          int magnetising) const {
+  return evaluate(stance, support, gravity_world, stability, continuous, true, magnetising);
 }
 
 StanceEvaluation MapWorld::evaluateStart(const PlanStance& stance,
@@ -291,7 +292,7 @@ StanceEvaluation MapWorld::evaluate(const PlanStance& stance,
                                     const Eigen::Vector3d& gravity_world,
                                     const StaticStabilityChecker& stability,
                                     const std::array<bool, kNumLegs>& continuous,
-                                    bool margin_floors) const {
+                                    bool margin_floors, int magnetising) const {
   StanceEvaluation ev;
   ev.q = stance.q;
   ev.tilt_margin_rad = std::numeric_limits<double>::infinity();
@@ -303,6 +304,10 @@ StanceEvaluation MapWorld::evaluate(const PlanStance& stance,
   std::array<FootContact, kNumLegs> contacts;
   for (int i = 0; i < kNumLegs; ++i) {
     contacts[i] = {stance.feet[i].p_world, stance.feet[i].n_world, stance.feet[i].quality};
+    if (i == magnetising) {
+      contacts[i].quality = 0.0;
+      contacts[i].min_push_N = robot_.magnet().touchdown_press_N;
+    }
     if (!support[i]) continue;
     const LegEvaluation leg = legAt(stance.T_world_base, kAllLegs[i], stance.feet[i],
                                     continuous[i] ? &stance.q[i] : nullptr);
@@ -334,7 +339,8 @@ StanceEvaluation MapWorld::evaluate(const PlanStance& stance,
 StanceEvaluation MapWorld::evaluateShift(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                                          const PlanStance& feet,
                                          const Eigen::Vector3d& gravity_world,
-                                         const StaticStabilityChecker& stability) const {
+                                         const StaticStabilityChecker& stability,
+                                         int magnetising) const {
   const double dist = (b.translation() - a.translation()).norm();
   const double angle = rotationAngle(a, b);
   // Every centimetre / 2°, as the checker samples (at 2 cm / 3° an ankle tilt past its limit
@@ -348,8 +354,8 @@ StanceEvaluation MapWorld::evaluateShift(const Eigen::Isometry3d& a, const Eigen
   PlanStance s = feet;
   for (int k = 1; k <= n; ++k) {
     s.T_world_base = interpolateBodyPose(a, b, static_cast<double>(k) / n);
-    const StanceEvaluation ev =
-        evaluateStance(s, {true, true, true, true}, gravity_world, stability, kAllContinuous);
+    const StanceEvaluation ev = evaluateStance(s, {true, true, true, true}, gravity_world,
+                                               stability, kAllContinuous, magnetising);
     if (!ev.ok) return ev;
     s.q = ev.q;
     worst.q = ev.q;

@@ -61,20 +61,25 @@ class MapWorld {
   bool bodyFree(const Eigen::Isometry3d& T_world_base) const;
   /// Every supporting leg, the body and static force feasibility of the supporting feet (legs not
   /// in support keep the joint angles in stance.q for the mass distribution). Legs marked
-  /// `continuous` must stay on the IK branch of stance.q.
+  /// `continuous` must stay on the IK branch of stance.q. A leg `magnetising` (>= 0) has just
+  /// landed: it holds by friction alone, pressed with MagnetParams::touchdown_press_N, as the
+  /// controller keeps it until its magnet holds.
   StanceEvaluation evaluateStance(const PlanStance& stance,
                                   const std::array<bool, kNumLegs>& support,
                                   const Eigen::Vector3d& gravity_world,
                                   const StaticStabilityChecker& stability,
-                                  const std::array<bool, kNumLegs>& continuous = {}) const;
+                                  const std::array<bool, kNumLegs>& continuous = {},
+                                  int magnetising = -1) const;
   /// A stance the robot already stands in (the start): it must hold, with no margin floors.
   StanceEvaluation evaluateStart(const PlanStance& stance, const Eigen::Vector3d& gravity_world,
                                  const StaticStabilityChecker& stability) const;
   /// The straight body shift from `a` to `b` with the four feet of `feet` down, checked every
   /// 1 cm / 2° (the checker's sampling). The result's margins are the worst over the shift.
+  /// `magnetising`: as in evaluateStance (the leg that landed last, its magnet not yet on).
   StanceEvaluation evaluateShift(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                                  const PlanStance& feet, const Eigen::Vector3d& gravity_world,
-                                 const StaticStabilityChecker& stability) const;
+                                 const StaticStabilityChecker& stability,
+                                 int magnetising = -1) const;
   /// The swing of `leg` from `from` to the touchdown ankle `touchdown_ankle_world` (short of
   /// foothold `to`, core/pad_landing.h) with the body still at T_world_base, on the gait's path
   /// (core/swing_path.h) lifted by `clearance_m`: reachable within the planning limits and free,
@@ -89,7 +94,8 @@ class MapWorld {
   StanceEvaluation evaluate(const PlanStance& stance, const std::array<bool, kNumLegs>& support,
                             const Eigen::Vector3d& gravity_world,
                             const StaticStabilityChecker& stability,
-                            const std::array<bool, kNumLegs>& continuous, bool margin_floors) const;
+                            const std::array<bool, kNumLegs>& continuous, bool margin_floors,
+                            int magnetising = -1) const;
 
   /// Points on the map's surfaces in cells of kSurfaceCell_m, for the leg shapes' clearance: each
   /// surface voxel's surface point and four points half a voxel from it along its surface (a

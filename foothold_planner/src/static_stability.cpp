@@ -114,6 +114,8 @@ StaticStabilityResult StaticStabilityChecker::evaluate(
     for (int a = 0; a < k; ++a) {
       const int t1 = 3 * a, t2 = 3 * a + 1, g = 3 * a + 2;
       if (!with_margin) lp.lower[g] = 0.0;  // with a margin, s <= G bounds it
+      const double press = feet[legs[a]].min_push_N;
+      if (press > 0.0) lp.lower[g] = std::max(lp.lower[g], press + cap[a]);  // F_z >= press
       for (int f = 0; f < kFacets; ++f) {
         const double th = 2.0 * kPi * f / kFacets;
         Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(nv);

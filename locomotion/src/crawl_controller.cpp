@@ -85,6 +85,8 @@ struct CrawlController::Impl {
       mc.time_limit_s = config.mpc_time_limit_s;
       // The barrier starts where the planner's joint margin ends (one number for both).
       mc.barriers.joint_position_margin_rad = robot.legGeometry().joint_limit_margin_rad;
+      // The press on a landed pad the planner's landing stances hold (one number for both).
+      mc.min_touchdown_force_N = robot.magnet().touchdown_press_N;
       mpc = std::make_unique<MpcTracker>(robot, mc, config.adhesion_safety_factor,
                                          config.mpc_period_s, config.tick_period_s,
                                          config.max_consecutive_solver_failures, gravity,

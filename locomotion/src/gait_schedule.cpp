@@ -53,6 +53,7 @@ GaitConfig GaitConfig::forMagnet(const MagnetParams& magnet) {
   GaitConfig config;
   config.magnet_off_lead_s = magnet.switch_off_s;
   config.magnet_on_lead_s = 0.5 * magnet.switch_on_s;
+  config.magnetise_hold_s = magnet.pulses_for_full_force * magnet.switch_on_s;
   return config;
 }
 
@@ -132,8 +133,14 @@ void GaitSchedule::appendPhases(const RobotModel& robot, size_t first_step, doub
       swing_s *= peak_rad_s / max_joint_speed_rad_s;
     }
     shiftOf(swing_s, &shift, &motion);
-    phases_.push_back({PhaseType::kShift, static_cast<int>(k), t, t + shift, motion});
-    t += shift;
+    // The planner asks the body to wait for the magnet of the foot that landed last where the
+    // shift would not hold with that foot pressed and unmagnetised.
+    const double hold =
+        k > 0 && plan_.steps[k - 1].magnetise_before_shift ? config_.magnetise_hold_s : 0.0;
+    GaitPhase shift_phase{PhaseType::kShift, static_cast<int>(k), t, t + hold + shift, motion};
+    shift_phase.hold_s = hold;
+    phases_.push_back(shift_phase);
+    t += hold + shift;
     SwingTrajectory swing(p_from, step.from.n_world, p_to, step.to.n_world, clearance, swing_s,
                           timing);
     if (landing.ok && !landing.axis_world.isZero()) {
@@ -153,7 +160,12 @@ void GaitSchedule::appendPhases(const RobotModel& robot, size_t first_step, doub
   const double four_feet =
       groundStance(last_stance) ? config_.four_feet_ground_s : config_.four_feet_climbing_s;
   const double final_shift = shiftDuration(last, plan_.T_world_base_final, four_feet);
-  phases_.push_back({PhaseType::kFinalShift, -1, t, t + final_shift, final_shift});
+  const double final_hold = !plan_.steps.empty() && plan_.steps.back().magnetise_before_shift
+                                ? config_.magnetise_hold_s
+                                : 0.0;
+  GaitPhase final_phase{PhaseType::kFinalShift, -1, t, t + final_hold + final_shift, final_shift};
+  final_phase.hold_s = final_hold;
+  phases_.push_back(final_phase);
 }
 
 bool GaitSchedule::groundStance(int step) const {
@@ -185,17 +197,17 @@ BodyReference GaitSchedule::body(double t_s) const {
   switch (p.type) {
     case PhaseType::kShift:
       return bodyShift(plan_.stances[p.step].T_world_base, plan_.steps[p.step].T_world_base,
-                       p.motion_s, t_s - p.start_s);
+                       p.motion_s, t_s - p.start_s - p.hold_s);
     case PhaseType::kSwing: {
       // The shift before it, when its motion reaches into the swing; otherwise its end pose.
       const GaitPhase& shift = phases_[i - 1];
       return bodyShift(plan_.stances[p.step].T_world_base, plan_.steps[p.step].T_world_base,
-                       shift.motion_s, t_s - shift.start_s);
+                       shift.motion_s, t_s - shift.start_s - shift.hold_s);
     }
     case PhaseType::kFinalShift: {
       const Eigen::Isometry3d& from = plan_.steps.empty() ? plan_.stances.front().T_world_base
                                                           : plan_.steps.back().T_world_base;
-      return bodyShift(from, plan_.T_world_base_final, p.motion_s, t_s - p.start_s);
+      return bodyShift(from, plan_.T_world_base_final, p.motion_s, t_s - p.start_s - p.hold_s);
     }
   }
   return {};
@@ -278,7 +290,8 @@ std::string GaitSchedule::splice(const FootholdPlan& continuation, int at_stance
   if (now_s > replaced.start_s) {
     // Only the final shift may be replaced once it has begun, and only when its motion is over:
     // the robot stands in the last stance, its body where the continuation starts it.
-    if (replaced.type != PhaseType::kFinalShift || now_s < replaced.start_s + replaced.motion_s) {
+    if (replaced.type != PhaseType::kFinalShift ||
+        now_s < replaced.start_s + replaced.hold_s + replaced.motion_s) {
       return "stance " + std::to_string(at_stance) + "'s phase has begun";
     }
     const BodyReference standing = body(now_s);

@@ -120,7 +120,6 @@ void checkConfig(const SimConfig& c) {
     throw InputError("SimConfig: friction_impratio must be a finite value >= 1");
   }
   checkNonNegative(c.magnet_reach_m, "magnet_reach_m");
-  checkPositive(c.pad_half_size_m, "pad_half_size_m");
   checkPositive(c.pad_half_thickness_m, "pad_half_thickness_m");
   checkNonNegative(c.joint_armature_kg_m2, "joint_armature_kg_m2");
   checkPositive(c.motor_stall_torque_Nm, "motor_stall_torque_Nm");
@@ -311,24 +310,33 @@ std::string buildModel(const Scene& scene, const RobotModel& robot, const SimCon
         << "\" armature=\"0.00001\"/>\n";
     }
     // The foot as a disc of the pad's size for its inertia, centred half way to the face.
-    const double rf = config.pad_half_size_m, lf = g.foot_length_m;
+    const double rf = robot.magnet().pad_radius_m, lf = g.foot_length_m;
     Eigen::Matrix3d I_foot = Eigen::Matrix3d::Zero();
     I_foot.diagonal() << 0.5 * foot_mass_kg * rf * rf,
         foot_mass_kg * (3.0 * rf * rf + lf * lf) / 12.0,
         foot_mass_kg * (3.0 * rf * rf + lf * lf) / 12.0;
     x << "              " << inertialXml({{foot_mass_kg, Eigen::Vector3d(0.5 * lf, 0, 0), I_foot}})
       << "\n";
-    // The magnet pad: a flat square plate whose face (normal +x) is the magnet face, seen only
-    // (MuJoCo's box-box collision gives spurious deep contacts for a small box on a large one).
-    // It touches the structure through kPadContacts spheres at the corners of its face: four
-    // contacts on a flat surface, so adhesion and friction spread over the face.
-    x << "              <geom name=\"" << toString(leg) << "_pad_plate\" type=\"box\" size=\""
-      << config.pad_half_thickness_m << ' ' << config.pad_half_size_m << ' '
-      << config.pad_half_size_m << "\" pos=\"" << lf - config.pad_half_thickness_m
-      << " 0 0\" contype=\"0\" conaffinity=\"0\" group=\"" << kPadGroup
-      << "\" rgba=\"0.8 0.1 0.1 1\"/>\n";
-    const double rs = config.pad_half_thickness_m, a = config.pad_half_size_m - rs;
-    const double corners[kPadContacts][2] = {{a, a}, {-a, a}, {-a, -a}, {a, -a}};
+    // The magnet pad: a flat plate whose face (normal +x) is the magnet face, seen only (MuJoCo's
+    // box-box collision gives spurious deep contacts for a small box on a large one). It touches
+    // the structure through kPadContacts spheres whose lowest points lie on the face, evenly
+    // round a circle of radius pad_radius_m / cos(π / kPadContacts): the polygon they span has
+    // its edges pad_radius_m from the centre, so the pad tips over an edge no nearer than the
+    // round face's rim, as the robot model's tipping bound r / L assumes
+    // (RobotModel::stanceFrictionCoefficient), and its corners stand 8 % beyond that rim (a
+    // square's, 41 %, hung over flange edges the planner's round pad keeps clear of).
+    const double a = rf / std::cos(M_PI / kPadContacts);
+    x << "              <geom name=\"" << toString(leg) << "_pad_plate\" type=\"cylinder\" size=\""
+      << a << ' ' << config.pad_half_thickness_m << "\" pos=\"" << lf - config.pad_half_thickness_m
+      << " 0 0\" euler=\"0 1.5707963267948966 0\" contype=\"0\" conaffinity=\"0\" group=\""
+      << kPadGroup << "\" rgba=\"0.8 0.1 0.1 1\"/>\n";
+    const double rs = config.pad_half_thickness_m;
+    double corners[kPadContacts][2];
+    for (int c = 0; c < kPadContacts; ++c) {
+      const double phi = 2.0 * M_PI * (c + 0.5) / kPadContacts;
+      corners[c][0] = a * std::cos(phi);
+      corners[c][1] = a * std::sin(phi);
+    }
     for (int c = 0; c < kPadContacts; ++c) {
       x << "              <geom name=\"" << padGeomName(leg, c) << "\" type=\"sphere\" size=\""
         << rs << "\" pos=\"" << lf - rs << ' ' << corners[c][0] << ' ' << corners[c][1]

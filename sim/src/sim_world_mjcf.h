@@ -25,8 +25,8 @@ std::string motorName(Leg leg, int j);
 std::string magnetName(Leg leg);
 std::string footBodyName(Leg leg);
 std::string tibiaBodyName(Leg leg);
-/// The contact spheres at the corners of a magnet pad's face, c = 0..kPadContacts-1.
-constexpr int kPadContacts = 4;
+/// The contact spheres around the rim of a magnet pad's face, c = 0..kPadContacts-1.
+constexpr int kPadContacts = 8;
 std::string padGeomName(Leg leg, int c);
 std::string faceSiteName(Leg leg);
 

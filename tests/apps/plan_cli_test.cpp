@@ -57,6 +57,19 @@ TEST_F(PlanCli, PictureIntoAMissingFolderIsBadInput) {
                  path("missing/view.png"));
 }
 
+// At the wall-to-ceiling corner the first feet on the ceiling land 0.45-0.5 m from the wall: the
+// three wall feet cannot carry the next shift while such a pad is pressed and unmagnetised, so the
+// plan has the body wait for its magnet there; the checker reads the marks and accepts the plan.
+TEST_F(PlanCli, ACornerPlanWaitsForTheMagnetsOfTheFeetThatNeedThem) {
+  ASSERT_EQ(run("plan --scene wall_to_ceiling --seed 2 --out " + path("plan.json")).exit_code, 0);
+  const auto plan = nlohmann::json::parse(read(path("plan.json")));
+  int marked = 0;
+  for (const auto& s : plan["steps"]) marked += s.value("magnetise_before_shift", false) ? 1 : 0;
+  EXPECT_GE(marked, 1);
+  EXPECT_LT(marked, static_cast<int>(plan["steps"].size()));
+  EXPECT_EQ(run("plan --check " + path("plan.json")).exit_code, 0);
+}
+
 TEST_F(PlanCli, WritesTheSearchTraceAndRefusesAMalformedSwingClearance) {
   const Result r = run("plan --scene wall --goal near --out " + path("plan.json") + " --trace " +
                        path("trace.txt"));
@@ -70,6 +83,10 @@ TEST_F(PlanCli, WritesTheSearchTraceAndRefusesAMalformedSwingClearance) {
   plan["steps"][0]["swing_clearance_m"] = -0.1;
   write(path("bad.json"), plan.dump());
   expectBadInput("plan --check " + path("bad.json"), "swing_clearance_m");
+  plan["steps"][0].erase("swing_clearance_m");
+  plan["steps"][0]["magnetise_before_shift"] = "after a while";
+  write(path("bad.json"), plan.dump());
+  expectBadInput("plan --check " + path("bad.json"), "bad.json");
   expectBadInput("plan --scene wall --goal near --out " + path("p2.json") + " --trace " +
                      path("missing/trace.txt"),
                  path("missing/trace.txt"));

@@ -105,6 +105,32 @@ TEST(StaticStability, NoFrictionDistributionSavesAPullAboveAThirdOfTheCapacityTo
   EXPECT_FALSE(checker.evaluate(s.T_world_base, s.q, s.feet, kWithoutRH, kGravity).feasible);
 }
 
+TEST(StaticStability, ALandedPadPressedWithoutItsMagnetLeavesThePressToTheOtherFeet) {
+  // A foot that has just landed pushes at least its press and holds by friction alone: on a
+  // ceiling the three magnets then carry the weight and the press. With a payload that brings the
+  // weight to 410 N, four magnets (4 × 140 N derated) hold, three cannot hold 410 + 20 N.
+  const RobotModel model = robot();
+  const double press = 20.0;
+  Stance s = nominalStance(model, ceilingPose());
+  StaticStabilityChecker light(model);
+  const auto four = light.evaluate(s.T_world_base, s.q, s.feet, kAllFour, kGravity);
+  s.feet[index(Leg::kLF)].quality = 0.0;
+  s.feet[index(Leg::kLF)].min_push_N = press;
+  const auto landed = light.evaluate(s.T_world_base, s.q, s.feet, kAllFour, kGravity);
+  ASSERT_TRUE(four.feasible);
+  ASSERT_TRUE(landed.feasible);
+  EXPECT_GE(landed.f_world[index(Leg::kLF)].dot(s.feet[index(Leg::kLF)].n_world), press - 1e-6);
+  EXPECT_LT(landed.stability_margin, four.stability_margin);
+  EXPECT_GT(landed.max_pull_N, four.max_pull_N);
+
+  StaticStabilityConfig heavy;
+  heavy.payload_kg = 410.0 / kG - model.totalMass_kg();
+  StaticStabilityChecker loaded(model, heavy);
+  const Stance magnets = nominalStance(model, ceilingPose());
+  EXPECT_TRUE(loaded.evaluate(s.T_world_base, s.q, magnets.feet, kAllFour, kGravity).feasible);
+  EXPECT_FALSE(loaded.evaluate(s.T_world_base, s.q, s.feet, kAllFour, kGravity).feasible);
+}
+
 TEST(StaticStability, AWallStanceIsHeldByFrictionOfTheMagnetsPreload) {
   // On a wall Σ F_z = 0, so the shear W is carried by μ·Σ(F_z + C) = 4 μ C (inscribed octagon:
   // μ cos(π/8) when the shear points at a facet, as it does here). The margin is what is left of C.

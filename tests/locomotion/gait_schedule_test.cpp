@@ -103,6 +103,43 @@ TEST(GaitSchedule, ReferencesAreContinuousAcrossPhases) {
   }
 }
 
+TEST(GaitSchedule, AfterAMarkedStepTheBodyWaitsForTheLandedMagnetBeforeItsShift) {
+  const Scene scene = storedScene("wall");
+  const GaitConfig config = GaitConfig::forMagnet(referenceRobot().magnet());
+  EXPECT_NEAR(config.magnetise_hold_s, 2 * 0.18, 1e-12);
+  FootholdPlan plan = crawlOnScene(scene, {}, "near");
+  ASSERT_GE(plan.steps.size(), 3u);
+  const GaitSchedule plain(plan, referenceRobot(), config, scene.gravity_world, 1.0);
+  plan.steps[1].magnetise_before_shift = true;
+  const GaitSchedule held(plan, referenceRobot(), config, scene.gravity_world, 1.0);
+  const GaitPhase& a = plain.phases()[4];  // the shift before step 2
+  const GaitPhase& b = held.phases()[4];
+  ASSERT_EQ(a.type, PhaseType::kShift);
+  ASSERT_EQ(a.step, 2);
+  EXPECT_NEAR(a.hold_s, 0.0, 1e-12);
+  EXPECT_NEAR(b.hold_s, config.magnetise_hold_s, 1e-12);
+  EXPECT_NEAR(b.start_s, a.start_s, 1e-12);
+  EXPECT_NEAR(b.end_s - b.start_s, a.end_s - a.start_s + config.magnetise_hold_s, 1e-12);
+  // The body stands where step 1 left it through the hold, then moves as the plain shift does.
+  const Eigen::Isometry3d& landed_pose = plan.steps[1].T_world_base;
+  for (double s : {0.0, 0.5, 1.0}) {
+    const BodyReference r = held.body(b.start_s + s * b.hold_s - 1e-9);
+    EXPECT_TRUE(r.T_world_base.isApprox(landed_pose, 1e-9)) << s;
+    EXPECT_LT(r.v_world_base.norm(), 1e-9) << s;
+  }
+  for (double s : {0.25, 0.5, 0.75}) {
+    const double ta = a.start_s + s * a.motion_s;
+    EXPECT_TRUE(held.body(ta + b.hold_s).T_world_base.isApprox(plain.body(ta).T_world_base, 1e-9));
+  }
+  // Nothing else waits: the other shifts are as long as without the mark.
+  for (size_t p = 0; p < plain.phases().size(); ++p) {
+    if (p == 4) continue;
+    EXPECT_NEAR(held.phases()[p].end_s - held.phases()[p].start_s,
+                plain.phases()[p].end_s - plain.phases()[p].start_s, 1e-9)
+        << p;
+  }
+}
+
 TEST(GaitSchedule, MagnetCommandsLeadLiftOffAndTouchdown) {
   GaitConfig config = GaitConfig::forMagnet(referenceRobot().magnet());
   const GaitSchedule schedule = scheduleFor("ceiling", config);

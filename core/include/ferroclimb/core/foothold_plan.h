@@ -54,6 +54,10 @@ struct PlanStep {
   /// This swing's lift when it must clear more than the plan's swing_clearance_m (a rib, a
   /// flange); 0: the plan's.
   double swing_clearance_m = 0.0;
+  /// After this step's touchdown the body stands until the landed foot's magnet holds, before
+  /// the next shift begins: the planner found that shift unsafe with that foot pressed and not yet
+  /// magnetised (a corner, where the other three feet cannot carry the shift alone).
+  bool magnetise_before_shift = false;
 };
 
 struct FootholdPlan {

@@ -19,6 +19,10 @@ struct MagnetParams {
   double switch_on_s = 0.18;
   double switch_off_s = 0.35;
   int pulses_for_full_force = 2;
+  /// A foot that has just landed is pressed this hard along its normal while its magnet switches
+  /// on (the controller's touchdown bound): until then it holds by friction alone, and the other
+  /// feet carry the press's moment.
+  double touchdown_press_N = 20.0;
   double max_adhesion_N = 380.0;  ///< on flat S235JR steel, bare magnet
   double normal_hold_N = 280.0;   ///< with the friction ring: normal pull the foot holds
   double lateral_hold_N = 160.0;  ///< with the friction ring: shear the foot holds at normal_hold_N

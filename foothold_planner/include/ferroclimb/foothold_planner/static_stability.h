@@ -7,6 +7,8 @@
 //   f_i = F_t1 t1 + F_t2 t2 + F_z n   (force of the surface on the robot)
 //   C_i = normal_hold_N × quality_i ÷ safety_factor   (derated adhesion; 0 on non-steel)
 //   pull:     F_z >= -C_i                     (the magnet may be pulled by at most C_i)
+//   press:    F_z >= P_i                      (a landed foot pressed while it magnetises; P_i = 0
+//                                              otherwise)
 //   friction: |F_t| <= μ (F_z + C_i)         (the interface is pressed by F_z plus the magnet)
 //   torques:  |Jᵢᵀ (R_base_worldᵀ (-f_i))| <= τ_max   (the foot pushes -f_i on the surface)
 //   equilibrium: Σ f_i + m g = 0,  Σ (p_i - c) × f_i = 0   (c = centre of mass of robot + payload)
@@ -47,6 +49,9 @@ struct FootContact {
   Eigen::Vector3d p_world = Eigen::Vector3d::Zero();  ///< magnet face centre
   Eigen::Vector3d n_world = Eigen::Vector3d::UnitZ();
   double quality = 1.0;  ///< adhesion factor 0..1 (0: not magnetic)
+  /// The foot pushes at least this hard along n (a landed pad pressed while its magnet switches
+  /// on: F_z >= min_push_N).
+  double min_push_N = 0.0;
 };
 
 enum class StabilityFailure { kNone, kAdhesion, kTorque };

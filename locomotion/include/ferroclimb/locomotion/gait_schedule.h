@@ -51,6 +51,13 @@ struct GaitConfig {
   /// Shifts last at least distance / max_body_speed and angle / max_body_rate (mean values).
   double max_body_speed_m_s = 0.4;
   double max_body_rate_rad_s = 0.6;
+  /// After a step marked PlanStep::magnetise_before_shift the next shift begins with the body
+  /// standing still this long, until the foot that has just landed holds on its magnet
+  /// (MagnetParams: pulses_for_full_force × switch_on_s after its swing ends, when the MPC counts
+  /// its adhesion). Without it that shift's acceleration falls on three feet while the fourth
+  /// presses its unmagnetised pad; at a corner the MPC asked that pad for shear beyond its tipping
+  /// cone and the pads peeled.
+  double magnetise_hold_s = 0.36;
   /// The magnet of a landing foot is commanded on this long before the planned touchdown.
   double magnet_on_lead_s = 0.09;
   /// The magnet of a lifting foot is commanded off this long before the planned lift-off (the EPM's
@@ -80,6 +87,9 @@ struct GaitPhase {
   double motion_s = 0.0;
   /// A swing's last roll_s of motion_s roll its pad flat after the touchdown (trajectories.h).
   double roll_s = 0.0;
+  /// A shift's body stands still for its first hold_s (the foot that has just landed magnetises);
+  /// its motion runs from start_s + hold_s.
+  double hold_s = 0.0;
 };
 
 /// Reference of one foot at a time: stance (its foothold) or swing (on its trajectory).

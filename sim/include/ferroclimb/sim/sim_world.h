@@ -69,8 +69,8 @@ struct SimConfig {
   /// Distance below which the magnet already pulls (MuJoCo margin and gap of the pad): the air gap
   /// the EPM bridges just before touch-down.
   double magnet_reach_m = 0.004;
-  /// Magnet pad: a square plate, half side and half thickness.
-  double pad_half_size_m = 0.03;
+  /// Magnet pad: a square plate of half side MagnetParams::pad_radius_m; its half thickness, the
+  /// radius of its four contact spheres.
   double pad_half_thickness_m = 0.004;
   /// Rotor inertia reflected through the 18:1 gearbox (maxon DT 50 M rotor ≈ 1.1e-5 kg m² × 18²).
   double joint_armature_kg_m2 = 0.0035;
