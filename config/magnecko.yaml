@@ -42,6 +42,8 @@ leg:
     femur_radius_m: 0.02          # capsule hip pitch -> knee
     tibia_radius_m: 0.015         # capsule knee -> ankle; the actuators are spheres of
                                   # actuator.diameter_m at the hip pitch and knee joints
+    clearance_m: 0.01             # (A) the planner and the checker keep the shapes this much further from
+                                  # the structure than their radii (a walk follows its plan to about 1 cm)
 
 actuator:                         # (P) maxon DT 50 M, single-stage compound planetary 18:1
   peak_torque_Nm: 40

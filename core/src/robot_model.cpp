@@ -96,6 +96,7 @@ RobotModel RobotModel::load(const std::string& path) {
   const YamlObject collision = leg.getObject("collision");
   g.femur_radius_m = collision.getPositive("femur_radius_m");
   g.tibia_radius_m = collision.getPositive("tibia_radius_m");
+  g.collision_clearance_m = collision.getPositive("clearance_m", /*allow_zero=*/true);
   collision.finish();
   leg.finish();
 

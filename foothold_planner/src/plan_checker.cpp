@@ -138,7 +138,9 @@ class Checker {
       const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.005)));
       for (int k = 0; k <= n; ++k) {
         const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / n);
-        if (mesh_.inside(p) || mesh_.distance(p) < c.radius_m) return false;
+        if (mesh_.inside(p) ||
+            mesh_.distance(p) < c.radius_m + kin.geometry().collision_clearance_m)
+          return false;
       }
     }
     return true;

@@ -123,7 +123,8 @@ bool MapWorld::legFree(const Eigen::Isometry3d& T, Leg leg, const Eigen::Vector3
   // ... and the collision shapes the simulator uses (LegKinematics::collisionShapes_base) clear
   // of the surfaces' points (surface_points_).
   for (const LegCollisionShape& c : kin.collisionShapes_base(q)) {
-    if (!pointsClear(T * c.a, T * c.b, c.radius_m)) return false;
+    if (!pointsClear(T * c.a, T * c.b, c.radius_m + kin.geometry().collision_clearance_m))
+      return false;
   }
   return true;
 }

@@ -2,11 +2,12 @@
 // configuration (every budget counts work, so a plan does not depend on the load), walked by the
 // MPC in the MuJoCo simulation with the default latency to the goal; every pad that touched down
 // beyond its flip angle is rolled flat (core/pad_landing.h). Every stored case (four corner
-// families × seeds 1-3) that walks to the goal, 10 of the 12 (docs/LOCOMOTION.md): ground_to_wall
-// 1-3, wall_to_ceiling 2, ceiling_to_wall 1-3, wall_to_ground 1-3. Not yet: wall_to_ceiling 1 and 3
-// (foot_slip holds: the stance torques oscillate as the front foot's ceiling touchdown enters the
-// MPC's horizon). Until 2026-12-24 (the landing stance in the planner, the simulator's pad on its
-// rim) wall_to_ceiling 1 walked and wall_to_ground 1 ended in a refused release.
+// families × seeds 1-3) that walks to the goal, 11 of the 12 since 2026-12-24 (the simulator's pad
+// on its rim, the landing stance in the planner, the legs' 1 cm clearance; docs/LOCOMOTION.md).
+// Not yet: wall_to_ceiling 3, which holds (foot_slip) after 5 of 10 steps here and walks to the
+// goal from its plan written to JSON and read back (`ferroclimb plan`, then `sim --plan`): a
+// walk that rounding decides. Before, 10: wall_to_ceiling 3 held and wall_to_ground 1 ended in a
+// refused release.
 
 #include <gtest/gtest.h>
 
@@ -94,10 +95,11 @@ TEST_P(CornerPlanSim, MpcWalksThePlannersPlanToTheGoalAndRollsEveryTiltedPadFlat
 INSTANTIATE_TEST_SUITE_P(
     Corners, CornerPlanSim,
     ::testing::Values(std::make_tuple("ground_to_wall", 1), std::make_tuple("ground_to_wall", 2),
-                      std::make_tuple("ground_to_wall", 3), std::make_tuple("wall_to_ceiling", 2),
-                      std::make_tuple("ceiling_to_wall", 1), std::make_tuple("ceiling_to_wall", 2),
-                      std::make_tuple("ceiling_to_wall", 3), std::make_tuple("wall_to_ground", 1),
-                      std::make_tuple("wall_to_ground", 2), std::make_tuple("wall_to_ground", 3)));
+                      std::make_tuple("ground_to_wall", 3), std::make_tuple("wall_to_ceiling", 1),
+                      std::make_tuple("wall_to_ceiling", 2), std::make_tuple("ceiling_to_wall", 1),
+                      std::make_tuple("ceiling_to_wall", 2), std::make_tuple("ceiling_to_wall", 3),
+                      std::make_tuple("wall_to_ground", 1), std::make_tuple("wall_to_ground", 2),
+                      std::make_tuple("wall_to_ground", 3)));
 
 }  // namespace
 }  // namespace ferroclimb

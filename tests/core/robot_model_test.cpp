@@ -121,6 +121,7 @@ TEST(RobotModel, LoadsTheExecutableModelThePlannerAndTheSimulatorShare) {
   EXPECT_NEAR(g.joint_limit_margin_rad, 3.0 * kDeg, 1e-12);
   EXPECT_DOUBLE_EQ(g.femur_radius_m, 0.02);
   EXPECT_DOUBLE_EQ(g.tibia_radius_m, 0.015);
+  EXPECT_DOUBLE_EQ(g.collision_clearance_m, 0.01);
   EXPECT_DOUBLE_EQ(g.joint_actuator_radius_m, 0.5 * m.actuator().diameter_m);
   // The shapes follow the links at any posture: capsules between the joints, spheres on them.
   const LegKinematics& leg = m.leg(Leg::kLF);

@@ -50,6 +50,10 @@ struct LegGeometry {
   double femur_radius_m = 0.02;
   double tibia_radius_m = 0.015;
   double joint_actuator_radius_m = 0.037;
+  /// The planner and the checker keep these shapes this much further from the structure than their
+  /// radii (the simulator's shapes have the bare radii): a walk follows its plan to about a
+  /// centimetre, and knee actuators planned a few millimetres clear touched.
+  double collision_clearance_m = 0.0;
   JointLimits limits;
 };
 
