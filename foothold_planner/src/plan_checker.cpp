@@ -229,8 +229,11 @@ class Checker {
     }
     const StaticStabilityResult r = stability_.evaluate(T, q, contacts, support, gravity);
     if (!r.feasible) {
-      issue(step, "body at " + fmt(T.translation()) + ": no static force distribution holds it (" +
-                      toString(r.failure) + ", stability margin " +
+      const std::string landed = magnetising >= 0 ? " with " + toString(kAllLegs[magnetising]) +
+                                                        " pressed and its magnet not yet on"
+                                                  : "";
+      issue(step, "body at " + fmt(T.translation()) + ": no static force distribution holds it" +
+                      landed + " (" + toString(r.failure) + ", stability margin " +
                       std::to_string(r.stability_margin) + ")");
       return false;
     }
