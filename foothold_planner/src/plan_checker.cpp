@@ -222,10 +222,7 @@ class Checker {
       q[i] = *qi;
       q_prev[i] = *qi;
       contacts[i] = {feet[i].p_world, feet[i].n_world.normalized(), *quality};
-      if (i == magnetising) {
-        contacts[i].quality = 0.0;
-        contacts[i].min_push_N = robot_.magnet().touchdown_press_N;
-      }
+      if (i == magnetising) contacts[i] = landedUnmagnetised(contacts[i], robot_.magnet());
     }
     const StaticStabilityResult r = stability_.evaluate(T, q, contacts, support, gravity);
     if (!r.feasible) {

@@ -305,10 +305,7 @@ StanceEvaluation MapWorld::evaluate(const PlanStance& stance,
   std::array<FootContact, kNumLegs> contacts;
   for (int i = 0; i < kNumLegs; ++i) {
     contacts[i] = {stance.feet[i].p_world, stance.feet[i].n_world, stance.feet[i].quality};
-    if (i == magnetising) {
-      contacts[i].quality = 0.0;
-      contacts[i].min_push_N = robot_.magnet().touchdown_press_N;
-    }
+    if (i == magnetising) contacts[i] = landedUnmagnetised(contacts[i], robot_.magnet());
     if (!support[i]) continue;
     const LegEvaluation leg = legAt(stance.T_world_base, kAllLegs[i], stance.feet[i],
                                     continuous[i] ? &stance.q[i] : nullptr);

@@ -114,8 +114,8 @@ TEST(StaticStability, ALandedPadPressedWithoutItsMagnetLeavesThePressToTheOtherF
   Stance s = nominalStance(model, ceilingPose());
   StaticStabilityChecker light(model);
   const auto four = light.evaluate(s.T_world_base, s.q, s.feet, kAllFour, kGravity);
-  s.feet[index(Leg::kLF)].quality = 0.0;
-  s.feet[index(Leg::kLF)].min_push_N = press;
+  ASSERT_DOUBLE_EQ(model.magnet().touchdown_press_N, press);
+  s.feet[index(Leg::kLF)] = landedUnmagnetised(s.feet[index(Leg::kLF)], model.magnet());
   const auto landed = light.evaluate(s.T_world_base, s.q, s.feet, kAllFour, kGravity);
   ASSERT_TRUE(four.feasible);
   ASSERT_TRUE(landed.feasible);

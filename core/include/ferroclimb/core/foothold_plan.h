@@ -55,8 +55,9 @@ struct PlanStep {
   /// flange); 0: the plan's.
   double swing_clearance_m = 0.0;
   /// After this step's touchdown the body stands until the landed foot's magnet holds, before
-  /// the next shift begins: the planner found that shift unsafe with that foot pressed and not yet
-  /// magnetised (a corner, where the other three feet cannot carry the shift alone).
+  /// the next shift begins: the planner found that shift not holding, with its preferred margins,
+  /// while that foot is pressed and not yet magnetised (at a corner the other three feet cannot
+  /// carry it). The checker checks an unmarked step's next shift with that foot so.
   bool magnetise_before_shift = false;
 };
 

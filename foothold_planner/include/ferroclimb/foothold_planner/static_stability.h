@@ -54,6 +54,14 @@ struct FootContact {
   double min_push_N = 0.0;
 };
 
+/// A foot that has just landed, as the controller keeps it until its magnet holds: no adhesion
+/// (quality 0), pressed with MagnetParams::touchdown_press_N.
+inline FootContact landedUnmagnetised(FootContact c, const MagnetParams& magnet) {
+  c.quality = 0.0;
+  c.min_push_N = magnet.touchdown_press_N;
+  return c;
+}
+
 enum class StabilityFailure { kNone, kAdhesion, kTorque };
 
 struct StaticStabilityResult {
