@@ -51,7 +51,7 @@ namespace {
 /// (a magnetisation pulse counts only if it completes with the face on the surface).
 struct MagnetTrack {
   bool on = true;
-  double switched_s = -1e9;  ///< time of the last command (the start stance: long ago)
+  double switched_s = -1e9;  ///< when the last commanded switch starts (the start stance: long ago)
   double contact_since_s = -1e9;
   double fraction_at_off = 1.0;
 };
@@ -396,9 +396,22 @@ struct CrawlController::Impl {
   void commandMagnet(Leg leg, bool on, double t) {
     MagnetTrack& m = magnets[index(leg)];
     if (m.on == on) return;
+    // A switch in progress completes before the next one starts (the EPM's driver,
+    // sim/epm_model.h): an off during the magnetisation cycle waits for the pulse under way, an on
+    // during the demagnetisation for its end. (An off sent 0.09 s after an on, when a foot steps
+    // twice in a row, demagnetised only after the first pulse: the foot lifted still
+    // half-magnetised and tore the body down.)
+    const MagnetParams& mp = robot.magnet();
+    double start_s = t;
+    if (m.on && t < m.switched_s + mp.pulses_for_full_force * mp.switch_on_s) {
+      start_s =
+          m.switched_s + std::ceil((t - m.switched_s) / mp.switch_on_s - 1e-9) * mp.switch_on_s;
+    } else if (!m.on && t < m.switched_s + mp.switch_off_s) {
+      start_s = m.switched_s + mp.switch_off_s;
+    }
     if (!on) m.fraction_at_off = magnetFraction(leg, t);
     m.on = on;
-    m.switched_s = t;
+    m.switched_s = start_s;
     pending_magnet[index(leg)] = on ? MagnetCommand::kOn : MagnetCommand::kOff;
   }
 
