@@ -315,7 +315,11 @@ TEST(Mpc, APoorWarmStartRestartsFromTheReference) {
     cost[restart ? 0 : 1] = sol.cost;
   }
   EXPECT_LT(initial_cost[0], 0.5 * initial_cost[1]);
-  EXPECT_LE(cost[0], cost[1] * (1.0 + 1e-6));
+  // No worse after its two steps, but for the share of the weight between the feet: the damped
+  // steps (MpcConfig::levenberg_damping) move it from the reference's even spread only over the
+  // ticks to come, so the restart ends 0.5 % above the warm start here (1e-6 with the 1e-6
+  // damping before 2026-12-24).
+  EXPECT_LE(cost[0], cost[1] * 1.01);
 }
 
 TEST(Mpc, PayloadAddsItsWeightToTheContactForces) {

@@ -104,7 +104,15 @@ struct MpcConfig {
   MpcWeights weights;
   MpcBarriers barriers;
   MpcBackend backend = MpcBackend::kStructuredAnalytic;
-  double levenberg_damping = 1.0e-6;  ///< added to the Gauss-Newton diagonal
+  /// Added to the Gauss-Newton diagonal (Levenberg). It shapes the steps, not the optimum. It is
+  /// about five times the contact-force weight × dt, so it governs the force directions the cost
+  /// barely sees: how the weight is shared between the stance feet. At 1e-6 (until 2026-12-24)
+  /// the two steps per tick left those unconverged, and consecutive solves on a wall-to-ceiling
+  /// corner moved the stance torques by up to 16 N·m (p99 of the 2 ms changes, against 0.8 now):
+  /// pads rocked at 100 Hz until one tipped (docs/MPC.md, "Damping"); 1e-4 still let them (p99
+  /// 11 N·m), 3e-4 did not. 1e-3 keeps a margin from that edge; the price is a cost gap to the
+  /// converged solve of up to 0.3 (ground) and 2.8 (ceiling) at steps, with the same tracking.
+  double levenberg_damping = 1.0e-3;
 };
 
 /// Reference of one leg at one knot.
