@@ -1,13 +1,10 @@
 // The foothold planner's corner plans, planned on the scenes' true surfaces with the default
 // configuration (every budget counts work, so a plan does not depend on the load), walked by the
 // MPC in the MuJoCo simulation with the default latency to the goal; every pad that touched down
-// beyond its flip angle is rolled flat (core/pad_landing.h). Every stored case (four corner
-// families × seeds 1-3) that walks to the goal, 11 of the 12 since 2026-12-24 (the simulator's pad
-// on its rim, the landing stance in the planner, the legs' 1 cm clearance; docs/LOCOMOTION.md).
-// Not yet: wall_to_ceiling 3, which holds (foot_slip) after 5 of 10 steps here and walks to the
-// goal from its plan written to JSON and read back (`ferroclimb plan`, then `sim --plan`): a
-// walk that rounding decides. Before, 10: wall_to_ceiling 3 held and wall_to_ground 1 ended in a
-// refused release.
+// beyond its flip angle is rolled flat (core/pad_landing.h). All twelve stored cases (four corner
+// families × seeds 1-3) since 2026-12-24 (the magnet record that waits for a switch under way, the
+// MPC's damping, the roll-first touchdown search; docs/LOCOMOTION.md, docs/MPC.md); before, 11:
+// wall_to_ceiling 3 held (foot_slip) after 5 of 10 steps.
 
 #include <gtest/gtest.h>
 
@@ -96,10 +93,10 @@ INSTANTIATE_TEST_SUITE_P(
     Corners, CornerPlanSim,
     ::testing::Values(std::make_tuple("ground_to_wall", 1), std::make_tuple("ground_to_wall", 2),
                       std::make_tuple("ground_to_wall", 3), std::make_tuple("wall_to_ceiling", 1),
-                      std::make_tuple("wall_to_ceiling", 2), std::make_tuple("ceiling_to_wall", 1),
-                      std::make_tuple("ceiling_to_wall", 2), std::make_tuple("ceiling_to_wall", 3),
-                      std::make_tuple("wall_to_ground", 1), std::make_tuple("wall_to_ground", 2),
-                      std::make_tuple("wall_to_ground", 3)));
+                      std::make_tuple("wall_to_ceiling", 2), std::make_tuple("wall_to_ceiling", 3),
+                      std::make_tuple("ceiling_to_wall", 1), std::make_tuple("ceiling_to_wall", 2),
+                      std::make_tuple("ceiling_to_wall", 3), std::make_tuple("wall_to_ground", 1),
+                      std::make_tuple("wall_to_ground", 2), std::make_tuple("wall_to_ground", 3)));
 
 }  // namespace
 }  // namespace ferroclimb
