@@ -185,8 +185,11 @@ class ConcaveCorner
 TEST_P(ConcaveCorner, IsCrossedWithACheckedPlanThatEndsWithAllFeetOnTheNewSurface) {
   const auto& [scene, n_from, n_to] = GetParam();
   FootholdPlannerConfig config;
-  config.time_budget_s = 30.0;             // some seeds need several body paths (docs/PLANNER.md)
-  config.body_path_refine_iterations = 0;  // as above
+  // Bounded by its work budgets (16 s here beside a benchmark); the wall-clock guard only as far
+  // out as a loaded machine needs (at 30 s, ceiling_to_wall ran into it with four processes on two
+  // cores, 69 % along its path, 2026-12-24): how long planning takes is `bench planner`'s business.
+  config.time_budget_s = 120.0;
+  config.body_path_refine_iterations = 0;  // some seeds need several body paths (docs/PLANNER.md)
   config.max_stalled_checks = 0;
   const Outcome o = planAndCheck(scene, "", config);
   ASSERT_EQ(o.result.status, PlanStatus::kFound) << o.result.message;
