@@ -145,11 +145,6 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
       throw InputError("sim: the slip threshold must be a positive distance");
     cc.slip_threshold_m = *options.slip_threshold_m;
   }
-  if (options.pad_roll_search_flip_margin_rad) {
-    if (!std::isfinite(*options.pad_roll_search_flip_margin_rad))
-      throw InputError("sim: the roll-first search's margin must be finite");
-    cc.pad_roll_search_flip_margin_rad = *options.pad_roll_search_flip_margin_rad;
-  }
   cc.payload_position_base = sim_config.payload_position_base;
   CrawlController controller(robot, plan, cc, scene.gravity_world);
 

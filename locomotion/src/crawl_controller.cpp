@@ -301,7 +301,9 @@ struct CrawlController::Impl {
     return true;
   }
 
-  /// The swinging foot of the current phase has passed its curve's end untouched.
+  /// Where the swinging foot of the current phase is sent: along its curve, and from the curve's
+  /// end (where it should touch) straight down the normal until it touches (the schedule's roll
+  /// after the curve is for a pad that touched: the controller rolls it from where it did).
   bool searching(double t) const {
     const GaitPhase& p = schedule.phases()[phase];
     return p.type == PhaseType::kSwing && !roll.active && t >= curveEnd_s() &&
@@ -312,40 +314,10 @@ struct CrawlController::Impl {
     const GaitPhase& p = schedule.phases()[phase];
     return p.start_s + schedule.swing(p.step).touchdown_s();
   }
-  /// Whether the current swing, untouched at its curve's end, goes on through the schedule's roll
-  /// (about the edge where its tilted pad should touch) before it searches straight down: a pad
-  /// planned to land within pad_roll_search_flip_margin_rad of its flip angle atan(r / L) or
-  /// beyond. Pressed straight down beyond that angle a pad turns over on its ankle, and a pad
-  /// turning over pushes back too little to be felt: pads hanging on their springs touch up to 13°
-  /// more tilted than the tibia says, and searched straight down from the curve's end, hind pads
-  /// planned at 21.5° touched at 28–30°, turned over to 47–51° before the touch was felt and
-  /// slipped once loaded (ground_to_wall variants 20 and 23 of bench walk, until 2026-12-24). A
-  /// touch felt during that roll starts the controller's own roll from where the pad stands.
-  bool searchRollsFirst(const SwingTrajectory& swing) const {
-    const double flip_rad = std::atan(robot.magnet().pad_radius_m / footLength());
-    return swing.rollAngle_rad() >= flip_rad - config.pad_roll_search_flip_margin_rad;
-  }
-  /// How long the current swing's search takes before it gives up (the schedule's roll first,
-  /// where searchRollsFirst).
-  double searchTime_s(const SwingTrajectory& swing) const {
-    const GaitConfig& g = schedule.config();
-    return (searchRollsFirst(swing) ? swing.roll_s() : 0.0) +
-           g.touchdown_search_depth_m / g.touchdown_search_speed_m_s;
-  }
-  /// Where the swinging foot of the current phase is sent once its curve has ended untouched:
-  /// straight down the normal from the curve's end until it touches, or on through the
-  /// schedule's roll first (searchRollsFirst; the search then goes down from the flat pad's ankle).
   void searchReference(double t, Eigen::Vector3d* p_ref, Eigen::Vector3d* v_ref) const {
     const GaitPhase& p = schedule.phases()[phase];
     const SwingTrajectory& swing = schedule.swing(p.step);
     const GaitConfig& g = schedule.config();
-    if (searchRollsFirst(swing)) {
-      const PointReference ref =
-          swing.at(t - p.start_s, g.touchdown_search_speed_m_s, g.touchdown_search_depth_m);
-      *p_ref = ref.p;
-      *v_ref = ref.v;
-      return;
-    }
     const double since = t - curveEnd_s();
     const double depth =
         std::clamp(since * g.touchdown_search_speed_m_s, 0.0, g.touchdown_search_depth_m);
@@ -726,7 +698,9 @@ struct CrawlController::Impl {
       }
 
       if (t + tick >= p.end_s) {
-        if (t - curveEnd_s() > searchTime_s(schedule.swing(p.step)) + 0.1) {
+        const GaitConfig& g = schedule.config();
+        const double search_s = g.touchdown_search_depth_m / g.touchdown_search_speed_m_s;
+        if (t - curveEnd_s() > search_s + 0.1) {
           enterHold(HoldReason::kMissedTouchdown, m);
           return;
         }

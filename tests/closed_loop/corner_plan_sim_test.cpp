@@ -2,9 +2,9 @@
 // configuration (every budget counts work, so a plan does not depend on the load), walked by the
 // MPC in the MuJoCo simulation with the default latency to the goal; every pad that touched down
 // beyond its flip angle is rolled flat (core/pad_landing.h). All twelve stored cases (four corner
-// families × seeds 1-3) since 2026-12-24 (the magnet record that waits for a switch under way, the
-// MPC's damping, the roll-first touchdown search; docs/LOCOMOTION.md, docs/MPC.md); before, 11:
-// wall_to_ceiling 3 held (foot_slip) after 5 of 10 steps.
+// families × seeds 1-3) since 2026-12-24 (the magnet record that waits for a switch under way and
+// the MPC's damping; docs/LOCOMOTION.md, docs/MPC.md); before, 11: wall_to_ceiling 3 held
+// (foot_slip) after 5 of 10 steps.
 
 #include <gtest/gtest.h>
 

@@ -88,9 +88,6 @@ struct SimRunOptions {
   /// The controller's slip threshold (CrawlControllerConfig::slip_threshold_m); absent: its
   /// default. Tests set it out of reach to show what the slip detection prevents.
   std::optional<double> slip_threshold_m;
-  /// CrawlControllerConfig::pad_roll_search_flip_margin_rad; absent: its default. Tests set it
-  /// far negative to show what the roll-first touchdown search prevents.
-  std::optional<double> pad_roll_search_flip_margin_rad;
   /// Runs beside the controller (not owned; outlives the run). With an observer the run ends at
   /// the end of the plan only when the observer says so.
   SimRunObserver* observer = nullptr;

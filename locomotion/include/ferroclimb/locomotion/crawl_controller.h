@@ -102,12 +102,6 @@ struct CrawlControllerConfig {
   /// the pad's lowest edge at gait.pad_roll_rate_rad_s, pressed onto the surface.
   /// A press along the normal alone rolls a pad tilted beyond atan(r / L) further over.
   double pad_roll_min_tilt_rad = 0.05;
-  /// A swing whose pad is planned to land tilted within this of its flip angle atan(r / L) (26.6°)
-  /// or beyond, and that has not felt the touch by its curve's end, follows the schedule's roll
-  /// about the planned edge before it searches straight down (a pad hanging on its springs touches
-  /// up to 13° more tilted than planned, and pressed straight down beyond its flip angle it turns
-  /// over before the touch is felt). Flatter landings search straight down from the curve's end.
-  double pad_roll_search_flip_margin_rad = 10.0 * M_PI / 180.0;
   /// A pad whose ankle stands more than this above where a flat pad on its foothold puts it stands
   /// on an edge (tilted by about 4° or more): its roll is not stopped by the drag below, it is
   /// given pad_roll_flatten_s to settle, and a foot whose tibia stood within pad_roll_min_tilt_rad

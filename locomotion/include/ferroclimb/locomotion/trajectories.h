@@ -76,8 +76,6 @@ class SwingTrajectory {
   /// The curve's end, where the foot touches down: the roll's duration before duration_s().
   double touchdown_s() const { return duration_s_; }
   double roll_s() const { return roll_s_; }
-  /// The planned roll's angle (0 without a roll), rad.
-  double rollAngle_rad() const { return roll_s_ > 0.0 ? roll_angle_rad_ : 0.0; }
   const Eigen::Vector3d& target() const { return path_.controlPoints()[3]; }
   const Eigen::Vector3d& targetNormal() const { return n_to_; }
   /// Length of the swing's path (the Bézier curve), m.
