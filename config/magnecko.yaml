@@ -65,6 +65,9 @@ magnet:                           # (P) OpenGrab EPM v3, custom electronics, pre
   lateral_hold_N: 160             # with the friction ring; friction coefficient = 160 / 280
   pad_radius_m: 0.03              # (A) magnet face with its friction ring (the simulator: a disc on 8 rim contacts); the
                                   # planner rates a foothold by the lowest adhesion under the whole pad
+  pad_overhang_m: 0.01            # (A) the planner and the checker let a pad hang at most this far over
+                                  # the edge of the face it stands on: a pad on a bar narrower than
+                                  # itself (a ship rib's top) rolls off it
   status_period_s: 0.5            # uavcan.equipment.hardpoint.Status
   dronecan_command_id: 1070       # uavcan.equipment.hardpoint.Command
   dronecan_status_id: 1071

@@ -126,6 +126,9 @@ RobotModel RobotModel::load(const std::string& path) {
     magnet.fail("normal_hold_N", "cannot exceed max_adhesion_N");
   }
   mp.pad_radius_m = magnet.getPositive("pad_radius_m");
+  mp.pad_overhang_m = magnet.getPositive("pad_overhang_m", /*allow_zero=*/true);
+  if (mp.pad_overhang_m >= mp.pad_radius_m)
+    magnet.fail("pad_overhang_m", "must be below pad_radius_m");
   mp.status_period_s = magnet.getPositive("status_period_s");
   mp.dronecan_command_id = magnet.getInt("dronecan_command_id");
   mp.dronecan_status_id = magnet.getInt("dronecan_status_id");

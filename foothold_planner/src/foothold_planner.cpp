@@ -82,6 +82,8 @@ std::string toString(RejectReason reason) {
       return "force";
     case RejectReason::kNonSteel:
       return "non_steel";
+    case RejectReason::kPadSupport:
+      return "pad_support";
   }
   return "unknown";
 }

@@ -429,6 +429,10 @@ class CrawlSearch {
         reject(leg, step, p, RejectReason::kTilt);
         continue;
       }
+      if (!world_.padSupported(f)) {
+        reject(leg, step, p, RejectReason::kPadSupport);
+        continue;
+      }
       ++reachable;
       const Life l = life(j, leg, f);
       if (!l.to_end && l.arc_m < life_cur.arc_m + cfg_.min_step_m) continue;  // no progress
@@ -453,7 +457,7 @@ class CrawlSearch {
       trace(o.str());
     }
     int tried = 0;
-    std::array<int, 5> failed{};  // by RejectReason
+    std::array<int, 6> failed{};  // by RejectReason
     std::vector<Foothold> taken;
     // Footholds whose stance holds with less than the preferred margins wait until no better one
     // is left.

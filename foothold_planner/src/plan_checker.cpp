@@ -4,6 +4,7 @@
 #include "ferroclimb/core/swing_path.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -52,19 +53,45 @@ class Checker {
                       " differs from the surface's " + fmt(sp.normal_world));
       return std::nullopt;
     }
-    return lowestUnderPad(sp);
+    const PadSurface pad = underPad(sp);
+    const double radius = robot_.magnet().pad_radius_m;
+    const double overhang = radius - pad.support_m;
+    if (overhang > robot_.magnet().pad_overhang_m + 1e-9) {
+      char what[160];
+      std::snprintf(what, sizeof what,
+                    ": its pad hangs %.1f cm over the edge of its face (at most %.1f cm; a pad "
+                    "on less than itself rolls off)",
+                    100.0 * overhang, 100.0 * robot_.magnet().pad_overhang_m);
+      issue(step, "foot " + toString(leg) + " at " + fmt(f.p_world) + what);
+      return std::nullopt;
+    }
+    return pad.quality;
   }
+
+  struct PadSurface {
+    double quality = 0.0;
+    /// How far the face under the pad reaches from its centre in the direction it reaches least
+    /// (the distance from the centre to the edge of the supported part's convex hull), at most
+    /// pad_radius_m: negative if the centre is outside it.
+    double support_m = 0.0;
+  };
 
   // The truth the planner must not exceed: the lowest adhesion factor of the structure under the
   // whole magnet pad (a disc of pad_radius_m on the foot's tangent plane, 3 mm apart), counting
   // the points that touch a face within 30° of the foot's (a pad beside a concave corner does
   // not lie on the other wall; a pad over a plate's edge is not derated for the overhang).
-  double lowestUnderPad(const SurfacePoint& foot) {
+  //
+  // The pad's support from the same samples: the points within 3 mm of a face within 30° of the
+  // foot's, or inside the structure (a pad beside a concave corner is blocked, not unsupported;
+  // the pad's room keeps it clear of such walls anyway). The supported part's convex hull reaches
+  // min over directions u of max over its points of u·(x - centre) from the centre, 32 directions
+  // (a hull edge between two of them is at most 0.5 % nearer).
+  PadSurface underPad(const SurfacePoint& foot) {
     const Eigen::Vector3d& n = foot.normal_world;
     const auto key = std::make_tuple(foot.point_world.x(), foot.point_world.y(),
                                      foot.point_world.z(), n.x(), n.y(), n.z());
-    const auto cached = pad_quality_.find(key);
-    if (cached != pad_quality_.end()) return cached->second;
+    const auto cached = pad_surface_.find(key);
+    if (cached != pad_surface_.end()) return cached->second;
     const AdhesionModel& adhesion = robot_.adhesion();
     const Condition* c = foot.condition ? &*foot.condition : nullptr;
     double lowest = adhesion.factor(foot.material, c);
@@ -72,19 +99,31 @@ class Checker {
     const Eigen::Vector3d t1 = n.unitOrthogonal(), t2 = n.cross(t1);
     const int steps = static_cast<int>(std::ceil(radius / 0.003));
     const double cos_face = std::cos(30.0 * kPi / 180.0);
+    constexpr int kDirections = 32;
+    std::array<double, kDirections> reach;
+    reach.fill(-std::numeric_limits<double>::infinity());
     for (int i = -steps; i <= steps; ++i) {
       for (int j = -steps; j <= steps; ++j) {
         const double a = radius * i / steps, b = radius * j / steps;
         if (a * a + b * b > radius * radius) continue;
         const Eigen::Vector3d x = foot.point_world + a * t1 + b * t2;
         const SurfacePoint sp = mesh_.closestPoint(x);
-        if ((sp.point_world - x).norm() > 0.003 || sp.normal_world.dot(n) < cos_face) continue;
-        const Condition* ci = sp.condition ? &*sp.condition : nullptr;
-        lowest = std::min(lowest, adhesion.factor(sp.material, ci));
+        const bool on_face =
+            (sp.point_world - x).norm() <= 0.003 && sp.normal_world.dot(n) >= cos_face;
+        if (on_face) {
+          const Condition* ci = sp.condition ? &*sp.condition : nullptr;
+          lowest = std::min(lowest, adhesion.factor(sp.material, ci));
+        }
+        if (!on_face && !mesh_.inside(x)) continue;
+        for (int k = 0; k < kDirections; ++k) {
+          const double phi = 2.0 * kPi * k / kDirections;
+          reach[k] = std::max(reach[k], a * std::cos(phi) + b * std::sin(phi));
+        }
       }
     }
-    pad_quality_[key] = lowest;
-    return lowest;
+    const PadSurface out{lowest, *std::min_element(reach.begin(), reach.end())};
+    pad_surface_[key] = out;
+    return out;
   }
 
   // IK on a branch near q_prev (if given) with limits and tilt; nullopt if none. With
@@ -410,8 +449,8 @@ class Checker {
   const PlanCheckConfig& config_;
   StaticStabilityChecker stability_;
   PlanCheckReport report_;
-  /// lowestUnderPad by foot point and normal: the feet stay put over a shift's 1 cm samples.
-  std::map<std::tuple<double, double, double, double, double, double>, double> pad_quality_;
+  /// underPad by foot point and normal: the feet stay put over a shift's 1 cm samples.
+  std::map<std::tuple<double, double, double, double, double, double>, PadSurface> pad_surface_;
 };
 
 }  // namespace

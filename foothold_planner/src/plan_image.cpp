@@ -318,7 +318,7 @@ class NetPainter {
     text(step_view ? "rejected footholds of this step:" : "rejected footholds:");
     for (RejectReason r :
          {RejectReason::kUnreachable, RejectReason::kTilt, RejectReason::kCollision,
-          RejectReason::kForce, RejectReason::kNonSteel}) {
+          RejectReason::kForce, RejectReason::kNonSteel, RejectReason::kPadSupport}) {
       cv::drawMarker(img, cv::Point(x0 + 6, y - 5), reasonColour(r), cv::MARKER_TILTED_CROSS, 8, 2);
       text("    " + toString(r), reasonColour(r));
     }
@@ -398,6 +398,8 @@ std::array<uint8_t, 3> planRejectColourRgb(RejectReason r) {
       return {255, 0, 0};
     case RejectReason::kNonSteel:
       return {120, 60, 30};
+    case RejectReason::kPadSupport:
+      return {0, 160, 255};
   }
   return {0, 0, 0};
 }

@@ -157,6 +157,25 @@ bool MapWorld::padRoom(const Foothold& f) const {
   });
 }
 
+bool MapWorld::padSupported(const Foothold& f) const {
+  const Eigen::Vector3d n = f.n_world.normalized();
+  const Eigen::Vector3d t1 = n.unitOrthogonal(), t2 = n.cross(t1);
+  const double res = map_.resolution();
+  const MagnetParams& magnet = robot_.magnet();
+  const double rho = magnet.pad_radius_m - magnet.pad_overhang_m + res;
+  // Samples 30° apart on a circle of radius rho: a bar narrower than the pad is crossed by
+  // every direction but the two along it.
+  constexpr int kDirections = 12;
+  for (int k = 0; k < kDirections; ++k) {
+    const double phi = 2.0 * kPi * k / kDirections;
+    const Eigen::Vector3d p = f.p_world + rho * (std::cos(phi) * t1 + std::sin(phi) * t2);
+    if (map_.occupancy(p - 0.25 * res * n) == SurfaceMap::Occupancy::kFree &&
+        map_.occupancy(p - 0.75 * res * n) == SurfaceMap::Occupancy::kFree)
+      return false;
+  }
+  return true;
+}
+
 bool MapWorld::pointsClear(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                            double radius_m) const {
   const Eigen::Vector3d ab = b - a;

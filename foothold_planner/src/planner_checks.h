@@ -53,6 +53,11 @@ class MapWorld {
   /// more than RobotModel::kPadRoomFloor_m above f's plane within RobotModel::padReach_m() of the
   /// ankle.
   bool padRoom(const Foothold& f) const;
+  /// The face under the pad of a foot on `f` reaches at least pad_radius_m - pad_overhang_m from
+  /// its centre in every direction (MagnetParams::pad_overhang_m): no sample of the pad's plane
+  /// that far out, one voxel beyond (a voxel partly over an edge is not free), lies over known
+  /// free space at both a quarter and three quarters of a voxel below the plane.
+  bool padSupported(const Foothold& f) const;
   /// IK and tilt only (no collision): for looking ahead along the path.
   bool legReachable(const Eigen::Isometry3d& T_world_base, Leg leg, const Foothold& f) const;
   /// The top of a swing's lift off `f` (the ankle swing_clearance_m further along f's normal)

@@ -148,6 +148,15 @@ TEST(RobotModel, RejectsALandingTiltBeyondTheAnkleAndAMarginThatLeavesNoRange) {
   EXPECT_NE(loadError(text).find("joint_limit_margin_deg"), std::string::npos) << loadError(text);
 }
 
+TEST(RobotModel, RejectsAPadOverhangAsWideAsThePad) {
+  EXPECT_DOUBLE_EQ(RobotModel::load(kConfig).magnet().pad_overhang_m, 0.01);
+  const std::string text =
+      std::regex_replace(readConfig(), std::regex("pad_overhang_m: 0.01"), "pad_overhang_m: 0.03");
+  EXPECT_NE(loadError(text).find("magnet.pad_overhang_m: must be below pad_radius_m"),
+            std::string::npos)
+      << loadError(text);
+}
+
 TEST(RobotModel, RejectsAnUnknownKey) {
   std::string text = readConfig();
   text = std::regex_replace(text, std::regex("  foot_mass_kg: 0.2"),

@@ -12,6 +12,7 @@
 
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/core/pad_landing.h"
+#include "ferroclimb/datasets/scene_variants.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
 
 namespace ferroclimb {
@@ -569,6 +570,67 @@ TEST(FootholdPlanner, LeavesEveryPadRoomToSwingNearAConcaveCorner) {
     }
     EXPECT_TRUE(said) << r.summary();
   }
+}
+
+TEST(FootholdPlanner, KeepsEveryPadOnItsFaceAcrossTheRibsOfAHull) {
+  // A ship rib is a flat bar 12 mm thick, its top 4-6 cm above the plate: narrower than the
+  // 6 cm pad. Planned onto it (ship_hull_ribs variants 11 and 19 of seed 1 did, quality 0.5
+  // from the weld seams beside it), the pad rolled off the bar and the body or a hip came down
+  // on the rib (both walks fell). Every foothold of the first 20 variants' plans has the plate
+  // or a rib top under its pad to within pad_overhang_m of its rim, which the checker measures.
+  const SceneVariantConfig variants = SceneVariantConfig::forRobot(robot());
+  int planned = 0;
+  for (int i = 0; i < 20; ++i) {
+    const SceneVariant v = makeSceneVariant("ship_hull_ribs", 1, i, variants);
+    const SceneMesh mesh(v.scene);
+    const SurfaceMap map = SurfaceMap::fromScene(mesh, robot().adhesion());
+    FootholdPlanner planner(robot(), map);
+    const PlanResult result = planner.plan(makePlanRequest(v.scene, map, robot(), "start", "goal"));
+    if (result.status != PlanStatus::kFound) continue;
+    ++planned;
+    const PlanCheckReport check = checkPlan(mesh, robot(), result.plan, std::nullopt);
+    EXPECT_TRUE(check.ok) << v.scene.name << ": " << check.summary();
+    for (const PlanStep& step : result.plan.steps) {
+      // Ribs stand on the plate (z = 0) across x; a foothold above it is on a rib's top.
+      EXPECT_LT(step.to.p_world.z(), 0.005)
+          << v.scene.name << ": " << toString(step.leg) << " at " << step.to.p_world.transpose();
+    }
+  }
+  EXPECT_GE(planned, 15);
+
+  // The checker rejects a foothold on a rib's top, saying how far its pad hangs over: the
+  // foothold of the first step moved onto rib_1 of variant 11 (the bar at x = 1), its leg's
+  // stances with it.
+  const SceneVariant v = makeSceneVariant("ship_hull_ribs", 1, 11, variants);
+  const SceneMesh mesh(v.scene);
+  const SurfaceMap map = SurfaceMap::fromScene(mesh, robot().adhesion());
+  const PlanResult result =
+      FootholdPlanner(robot(), map).plan(makePlanRequest(v.scene, map, robot(), "start", "goal"));
+  ASSERT_EQ(result.status, PlanStatus::kFound) << result.message;
+  const Solid* rib = nullptr;
+  for (const Solid& s : v.scene.solids) {
+    if (s.name == "rib_1") rib = &s;
+  }
+  ASSERT_NE(rib, nullptr);
+  FootholdPlan moved = result.plan;
+  const Leg leg = moved.steps[0].leg;
+  const Eigen::Vector3d top(rib->T_world_solid.translation().x(), moved.steps[0].to.p_world.y(),
+                            rib->T_world_solid.translation().z() + 0.5 * rib->size_m.z());
+  moved.steps[0].to.p_world = top;
+  for (size_t j = 1; j < moved.stances.size(); ++j) {
+    moved.stances[j].feet[index(leg)].p_world = top;
+    if (j < moved.steps.size() && moved.steps[j].leg == leg) {
+      moved.steps[j].from.p_world = top;
+      break;
+    }
+  }
+  const PlanCheckReport check = checkPlan(mesh, robot(), moved, std::nullopt);
+  EXPECT_FALSE(check.ok);
+  bool said = false;
+  for (const PlanIssue& issue : check.issues) {
+    said = said || issue.what.find("over the edge of its face") != std::string::npos;
+  }
+  EXPECT_TRUE(said) << check.summary();
 }
 
 // The robot configuration with `from` replaced by `to`, in a folder of its own beside a copy of

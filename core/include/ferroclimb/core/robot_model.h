@@ -29,6 +29,10 @@ struct MagnetParams {
   /// Radius of the magnet face with its friction ring: a foothold holds as well as the surface
   /// under the whole pad (docs/PLANNER.md, "Adhesion under the pad").
   double pad_radius_m = 0.03;
+  /// How far a pad may hang over the edge of the face it stands on: the planner and the checker
+  /// keep its centre at least pad_radius_m - pad_overhang_m from every edge where the face
+  /// drops away (a pad across a bar narrower than itself rolls off it).
+  double pad_overhang_m = 0.01;
   double status_period_s = 0.5;
   int dronecan_command_id = 1070;
   int dronecan_status_id = 1071;

@@ -154,7 +154,7 @@ struct FootholdPlannerConfig {
 };
 
 /// What a planner failed on, for pictures and messages.
-enum class RejectReason { kUnreachable, kTilt, kCollision, kForce, kNonSteel };
+enum class RejectReason { kUnreachable, kTilt, kCollision, kForce, kNonSteel, kPadSupport };
 std::string toString(RejectReason reason);
 
 struct RejectedFoothold {
