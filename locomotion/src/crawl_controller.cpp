@@ -73,9 +73,6 @@ struct CrawlController::Impl {
           "and the payload >= 0");
     }
     mass_kg = robot.totalMass_kg() + config.payload_kg;
-    const RigidBodyProperties body = robot.rigidBodyAtNominalStance();
-    com_base = (body.mass_kg * body.com_base + config.payload_kg * config.payload_position_base) /
-               (body.mass_kg + config.payload_kg);
     stance.fill(true);
     if (config.source == JointTargetSource::kMpc) {
       MpcConfig mc;
@@ -101,7 +98,6 @@ struct CrawlController::Impl {
   StateEstimator estimator;
   ControllerTelemetry telemetry;
   double mass_kg = 0.0;
-  Eigen::Vector3d com_base = Eigen::Vector3d::Zero();
 
   int phase = 0;
   std::array<bool, kNumLegs> stance{};
@@ -435,8 +431,28 @@ struct CrawlController::Impl {
       c.adhesion_N = allowed * config.adhesion_safety_factor;
       c.pull_limit_N = allowed;
     }
-    const Eigen::Vector3d com = telemetry.estimate.T_world_base * com_base;
-    return checkSupport(contacts, mass_kg, com, gravity, config.support_cone_shrink).feasible;
+    return checkSupport(contacts, mass_kg, centreOfMass_world(contacts), gravity,
+                        config.support_cone_shrink)
+        .feasible;
+  }
+
+  /// The centre of mass of the robot at its estimated pose and joint angles, each foot's axis
+  /// along the mean normal of the `contacts` (the passive ankles hang so), with the payload: the
+  /// planner's model (StaticStabilityChecker::massAndCom_world). With the nominal stance's centre
+  /// instead, 2 cm from this on corner stances, releases the planner had checked with an
+  /// adhesion margin of 0.11 were refused (wall_to_ground variants 18 and 19 of bench walk).
+  Eigen::Vector3d centreOfMass_world(const std::array<SupportContact, kNumLegs>& contacts) const {
+    const Eigen::Isometry3d& T = telemetry.estimate.T_world_base;
+    Eigen::Vector3d n_world = Eigen::Vector3d::Zero();
+    for (const SupportContact& c : contacts) {
+      if (c.active) n_world += c.n_world;
+    }
+    const Eigen::Vector3d n_base =
+        n_world.norm() > 1e-9 ? Eigen::Vector3d(T.linear().transpose() * n_world).normalized()
+                              : Eigen::Vector3d::UnitZ();
+    const RigidBodyProperties rb = robot.rigidBody(telemetry.estimate.q_legs, n_base);
+    return T * ((rb.mass_kg * rb.com_base + config.payload_kg * config.payload_position_base) /
+                (rb.mass_kg + config.payload_kg));
   }
 
   const PlanStance& phaseStance() const {
