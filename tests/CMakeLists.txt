@@ -54,7 +54,8 @@ ferroclimb_add_tests(locomotion LIBS ferroclimb::locomotion ferroclimb::datasets
 ferroclimb_add_tests(closed_loop LIBS ferroclimb::closed_loop ferroclimb::datasets ferroclimb::sim
   ferroclimb::locomotion ferroclimb::foothold_planner
   CLOSED_LOOP corner_plan_sim_test.cpp weak_steel_test.cpp estimated_state_sim_test.cpp
-  plan_handover_test.cpp magnet_release_test.cpp release_support_test.cpp)
+  plan_handover_test.cpp magnet_release_test.cpp release_support_test.cpp
+  touchdown_approach_test.cpp)
 ferroclimb_add_tests(apps LIBS ferroclimb::core nlohmann_json::nlohmann_json
   CLOSED_LOOP bench_walk_cli_test.cpp climb_cli_test.cpp bench_climb_cli_test.cpp)
 

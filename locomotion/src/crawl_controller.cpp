@@ -279,7 +279,8 @@ struct CrawlController::Impl {
     const Eigen::Vector3d v_per_rate = R.transpose() * r.axis_world.cross(ankle - r.pivot_world);
     const double dq_per_rate =
         lu.isInvertible() ? Eigen::Vector3d(lu.solve(v_per_rate)).cwiseAbs().maxCoeff() : 0.0;
-    const double max_rate = config.gait.swing_max_joint_speed_fraction *
+    const bool ground = schedule.groundStance(schedule.phases()[phase].step);
+    const double max_rate = config.gait.swingMaxJointSpeedFraction(ground) *
                             robot.actuator().max_speed_rad_s / std::max(dq_per_rate, 1e-9);
     const double rate = std::min(config.gait.pad_roll_rate_rad_s, max_rate / 1.875);
     roll.duration_s = std::max(2.0 * config.tick_period_s, r.tilt_rad / rate);

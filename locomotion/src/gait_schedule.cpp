@@ -74,19 +74,26 @@ GaitSchedule::GaitSchedule(const FootholdPlan& plan, const RobotModel& robot,
   if (!(config_.ground_shift_into_swing >= 0.0 && config_.ground_shift_into_swing < 1.0)) {
     throw InputError("gait: ground_shift_into_swing must be in [0, 1)");
   }
+  if (!(config_.touchdown_approach_m >= 0.0) || !(config_.touchdown_approach_ground_m >= 0.0) ||
+      (config_.touchdown_approach_m + config_.touchdown_approach_ground_m > 0.0 &&
+       !(config_.touchdown_approach_speed_m_s > 0.0))) {
+    throw InputError("gait: touchdown approaches must be >= 0 and their speed > 0");
+  }
   if (!(config_.pad_roll_rate_rad_s > 0.0)) {
     throw InputError("gait: pad_roll_rate_rad_s must be > 0");
   }
-  if (!(config_.swing_max_joint_speed_fraction > 0.0)) {
-    throw InputError("gait: swing_max_joint_speed_fraction must be > 0");
+  if (!(config_.swing_max_joint_speed_fraction > 0.0) ||
+      !(config_.swing_max_joint_speed_fraction_ground > 0.0)) {
+    throw InputError("gait: swing_max_joint_speed_fraction(_ground) must be > 0");
   }
   max_joint_speed_rad_s_ =
       config_.swing_max_joint_speed_fraction * robot.actuator().max_speed_rad_s;
+  max_joint_speed_ground_rad_s_ =
+      config_.swing_max_joint_speed_fraction_ground * robot.actuator().max_speed_rad_s;
   appendPhases(robot, 0, start_time_s);
 }
 
 void GaitSchedule::appendPhases(const RobotModel& robot, size_t first_step, double t) {
-  const double max_joint_speed_rad_s = max_joint_speed_rad_s_;
   auto shiftDuration = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                            double minimum_s) {
     const double d = (b.translation() - a.translation()).norm();
@@ -96,6 +103,10 @@ void GaitSchedule::appendPhases(const RobotModel& robot, size_t first_step, doub
   for (size_t k = first_step; k < plan_.steps.size(); ++k) {
     const PlanStep& step = plan_.steps[k];
     const bool ground = groundStance(static_cast<int>(k));
+    const double max_joint_speed_rad_s =
+        ground ? max_joint_speed_ground_rad_s_ : max_joint_speed_rad_s_;
+    const double approach_m = config_.touchdownApproach_m(ground);
+    const double approach_s = config_.touchdownApproach_s(ground);
     const double four_feet = ground ? config_.four_feet_ground_s : config_.four_feet_climbing_s;
     const SwingTiming timing =
         ground ? SwingTiming::kTrapezoidArcLength : SwingTiming::kMinJerkParameter;
@@ -126,7 +137,7 @@ void GaitSchedule::appendPhases(const RobotModel& robot, size_t first_step, doub
       shiftOf(swing_s, &shift, &motion);
       const double peak_rad_s = peakSwingJointSpeed(
           SwingTrajectory(p_from, step.from.n_world, p_to, step.to.n_world, clearance, swing_s,
-                          timing),
+                          timing, approach_m, approach_s),
           robot.leg(step.leg),
           [&](double t) { return bodyShift(body_from, body_to, motion, shift + t); });
       if (peak_rad_s <= max_joint_speed_rad_s * (1.0 + 1e-3)) break;
@@ -142,7 +153,7 @@ void GaitSchedule::appendPhases(const RobotModel& robot, size_t first_step, doub
     phases_.push_back(shift_phase);
     t += hold + shift;
     SwingTrajectory swing(p_from, step.from.n_world, p_to, step.to.n_world, clearance, swing_s,
-                          timing);
+                          timing, approach_m, approach_s);
     if (landing.ok && !landing.axis_world.isZero()) {
       swing.setRoll(landing.pivot_world, landing.axis_world, landing.tilt_rad,
                     landing.tilt_rad / config_.pad_roll_rate_rad_s);

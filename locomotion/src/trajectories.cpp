@@ -60,7 +60,8 @@ BodyReference bodyShift(const Eigen::Isometry3d& from, const Eigen::Isometry3d& 
 
 SwingTrajectory::SwingTrajectory(const Eigen::Vector3d& p_from, const Eigen::Vector3d& n_from,
                                  const Eigen::Vector3d& p_to, const Eigen::Vector3d& n_to,
-                                 double clearance_m, double duration_s, SwingTiming timing)
+                                 double clearance_m, double duration_s, SwingTiming timing,
+                                 double approach_m, double approach_s)
     : path_(p_from, n_from, p_to, n_to, clearance_m),  // the planner checks the same path
       n_to_(n_to.normalized()),
       duration_s_(std::max(duration_s, 1e-3)),
@@ -76,6 +77,20 @@ SwingTrajectory::SwingTrajectory(const Eigen::Vector3d& p_from, const Eigen::Vec
     arc_m_[i + 1] = arc_m_[i] + speed_integral;
   }
   end_ = path_.controlPoints()[3];
+  if (approach_m > 0.0 && approach_s > 0.0) {
+    approach_m_ = std::min(approach_m, 0.5 * arc_m_[kArcSamples]);
+    approach_s_ = approach_s;
+  }
+}
+
+PointReference SwingTrajectory::onCurve(double l_m, double dl_dt) const {
+  double du_dl = 0.0;
+  const double u = parameterAt(l_m, &du_dl);
+  PointReference ref;
+  ref.p = path_.point(u);
+  // The derivative of the position above (the parameter is linear in arc length between samples).
+  ref.v = path_.tangent(u) * du_dl * dl_dt;
+  return ref;
 }
 
 void SwingTrajectory::setRoll(const Eigen::Vector3d& pivot, const Eigen::Vector3d& axis,
@@ -103,6 +118,15 @@ double SwingTrajectory::parameterAt(double l_m, double* du_dl) const {
 PointReference SwingTrajectory::at(double t_s, double search_speed_m_s,
                                    double search_depth_m) const {
   PointReference ref;
+  const double length = arc_m_[kArcSamples];
+  if (approach_s_ > 0.0) {
+    if (t_s >= duration_s_ && t_s < duration_s_ + approach_s_) {
+      const MinJerk m = minJerk((t_s - duration_s_) / approach_s_);
+      return onCurve(length - approach_m_ * (1.0 - m.s), approach_m_ * m.ds_dtau / approach_s_);
+    }
+    // After the approach, as without one.
+    if (t_s >= duration_s_ + approach_s_) t_s -= approach_s_;
+  }
   if (t_s >= duration_s_ && t_s < duration_s_ + roll_s_) {
     const MinJerk m = minJerk((t_s - duration_s_) / roll_s_);
     const Eigen::Vector3d r = Eigen::AngleAxisd(m.s * roll_angle_rad_, roll_axis_) *
@@ -124,18 +148,21 @@ PointReference SwingTrajectory::at(double t_s, double search_speed_m_s,
   }
   if (timing_ == SwingTiming::kMinJerkParameter) {
     const MinJerk m = minJerk(t_s / duration_s_);
+    if (approach_s_ > 0.0) {
+      // The parameter runs to where the approach starts.
+      double du_dl = 0.0;
+      const double u_end = parameterAt(length - approach_m_, &du_dl);
+      ref.p = path_.point(u_end * m.s);
+      ref.v = path_.tangent(u_end * m.s) * (u_end * m.ds_dtau / duration_s_);
+      return ref;
+    }
     ref.p = path_.point(m.s);
     ref.v = path_.tangent(m.s) * (m.ds_dtau / duration_s_);
     return ref;
   }
-  const double length = arc_m_[kArcSamples];
+  const double reach = length - approach_m_;
   const MinJerk m = smoothTrapezoid(t_s / duration_s_, kSwingRamp);
-  double du_dl = 0.0;
-  const double u = parameterAt(m.s * length, &du_dl);
-  ref.p = path_.point(u);
-  // The derivative of the position above (the parameter is linear in arc length between samples).
-  ref.v = path_.tangent(u) * du_dl * (length * m.ds_dtau / duration_s_);
-  return ref;
+  return onCurve(m.s * reach, reach * m.ds_dtau / duration_s_);
 }
 
 }  // namespace ferroclimb

@@ -12,15 +12,12 @@
 #include "ferroclimb/core/robot_model.h"
 #include "ferroclimb/datasets/scene.h"
 #include "ferroclimb/locomotion/crawl_generator.h"
+#include "variant_plan.h"
 
 namespace ferroclimb {
 namespace {
 
-const RobotModel& robot() {
-  static const RobotModel model =
-      RobotModel::load(std::string(FERROCLIMB_SOURCE_DIR) + "/config/magnecko.yaml");
-  return model;
-}
+const RobotModel& robot() { return test::referenceRobot(); }
 
 /// The built-in crawl of a stored scene with its step `k` split in two: the same foot first to
 /// the middle of that step, then on to its foothold, under the same body pose.

@@ -11,28 +11,22 @@
 #include <string>
 
 #include "ferroclimb/closed_loop/sim_run.h"
-#include "ferroclimb/core/robot_model.h"
 #include "ferroclimb/datasets/scene_mesh.h"
-#include "ferroclimb/datasets/scene_variants.h"
-#include "ferroclimb/foothold_planner/foothold_planner.h"
 #include "ferroclimb/foothold_planner/plan_checker.h"
+#include "variant_plan.h"
 
 namespace ferroclimb {
 namespace {
 
 TEST(ReleaseSupport, TheControllerReleasesEveryFootThePlannerReleasesOnATightCornerStance) {
-  const RobotModel robot =
-      RobotModel::load(std::string(FERROCLIMB_SOURCE_DIR) + "/config/magnecko.yaml");
+  const RobotModel& robot = test::referenceRobot();
   for (int index : {18, 19}) {
-    const SceneVariant v =
-        makeSceneVariant("wall_to_ground", 1, index, SceneVariantConfig::forRobot(robot));
+    const test::PlannedVariant pv = test::planVariant("wall_to_ground", index);
+    const SceneVariant& v = pv.variant;
+    const PlanResult& planned = pv.planned;
     SCOPED_TRACE(v.scene.name);
-    const SceneMesh mesh(v.scene);
-    const SurfaceMap map = SurfaceMap::fromScene(mesh, robot.adhesion());
-    const PlanResult planned =
-        FootholdPlanner(robot, map).plan(makePlanRequest(v.scene, map, robot, "start", "goal"));
     ASSERT_EQ(planned.status, PlanStatus::kFound) << planned.message;
-    ASSERT_TRUE(checkPlan(mesh, robot, planned.plan, std::nullopt).ok);
+    ASSERT_TRUE(checkPlan(SceneMesh(v.scene), robot, planned.plan, std::nullopt).ok);
     // The plan releases a foot where the other three hold with little to spare.
     EXPECT_LT(planned.plan.minAdhesionMargin(), 0.2);
 

@@ -32,8 +32,10 @@ TEST(GaitSchedule, FourFeetTimeFollowsTheOrientation) {
     for (const GaitPhase& p : schedule.phases()) {
       if (p.type == PhaseType::kShift) EXPECT_NEAR(p.end_s - p.start_s, expected, 1e-9) << name;
       if (p.type == PhaseType::kSwing) {
-        // The curve; the pad's roll after it takes its tilt at the roll rate.
-        EXPECT_NEAR(p.end_s - p.start_s - p.roll_s, config.swingDuration(expected == 0.2), 1e-9)
+        // The curve and its approach; the pad's roll after it takes its tilt at the roll rate.
+        const bool ground = expected == 0.2;
+        EXPECT_NEAR(p.end_s - p.start_s - p.roll_s,
+                    config.swingDuration(ground) + config.touchdownApproach_s(ground), 1e-9)
             << name;
         EXPECT_LE(
             p.roll_s,
@@ -147,8 +149,8 @@ TEST(GaitSchedule, MagnetCommandsLeadLiftOffAndTouchdown) {
     const int step = static_cast<int>(k);
     EXPECT_NEAR(schedule.liftOff_s(step) - schedule.magnetOffTime_s(step), 0.35, 1e-12);
     EXPECT_NEAR(schedule.touchdown_s(step) - schedule.magnetOnTime_s(step), 0.09, 1e-12);
-    EXPECT_NEAR(schedule.touchdown_s(step) - schedule.liftOff_s(step), config.swingDuration(false),
-                1e-12);
+    EXPECT_NEAR(schedule.touchdown_s(step) - schedule.liftOff_s(step),
+                config.swingDuration(false) + config.touchdownApproach_s(false), 1e-12);
   }
 }
 

@@ -153,14 +153,18 @@ void expectFollowsTheGait(const LoopResult& r) {
   EXPECT_GT(r.distance_m, 0.1);
 }
 
+// 6 s on the ground, 7 s climbing: about five steps (each climbing swing ends with its 0.094 s
+// approach, GaitConfig::touchdown_approach_m).
+double crawlDuration_s(const std::string& scene) { return scene == "flat_ground" ? 6.0 : 7.0; }
+
 TEST_P(MpcTrackerCrawl, FollowsTheGaitThroughLiftOffsAndTouchdowns) {
-  expectFollowsTheGait(runLoop(GetParam(), 6.0));
+  expectFollowsTheGait(runLoop(GetParam(), crawlDuration_s(GetParam())));
 }
 
 // The same with every solve's result applied 10 ms after its start, the previous solution running
 // meanwhile (the simulation's default latency).
 TEST_P(MpcTrackerCrawl, FollowsTheGaitWhenEachResultArrivesTenMillisecondsLate) {
-  expectFollowsTheGait(runLoop(GetParam(), 6.0, MpcLatency::kFixed, 0.010));
+  expectFollowsTheGait(runLoop(GetParam(), crawlDuration_s(GetParam()), MpcLatency::kFixed, 0.010));
 }
 
 // A foot that stands 2 cm off its planned foothold when it lifts: the swing set-point starts where

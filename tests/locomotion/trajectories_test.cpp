@@ -134,6 +134,45 @@ TEST(SwingTrajectory, MovesAlongItsPathWithASmoothTrapezoidalTimeLaw) {
   EXPECT_LT(t_peak, 0.81 * T);
 }
 
+TEST(SwingTrajectory, EndsWithASlowApproachAlongTheSamePath) {
+  // The last centimetre of a 0.3 m step, after the curve has brought the foot to rest there, at a
+  // peak of 0.2 m/s: the same points as without the approach, and the velocity is the position's
+  // derivative throughout, for both time laws.
+  const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d a(0, 0, 0.06), b(0.3, 0, 0.06);
+  const double T = 0.3, h = 0.01, Ta = 1.875 * h / 0.2;
+  for (SwingTiming timing : {SwingTiming::kMinJerkParameter, SwingTiming::kTrapezoidArcLength}) {
+    const SwingTrajectory plain(a, n, b, n, 0.05, T, timing);
+    const SwingTrajectory slow(a, n, b, n, 0.05, T, timing, h, Ta);
+    EXPECT_DOUBLE_EQ(slow.touchdown_s(), T + Ta);
+    EXPECT_DOUBLE_EQ(slow.duration_s(), T + Ta);
+    EXPECT_TRUE(slow.at(T + Ta).p.isApprox(b, 1e-9));
+    // At rest where the approach starts, 1 cm of arc (and, the path's end being along the normal,
+    // about 1 cm of height) short of the touchdown.
+    EXPECT_LT(slow.at(T).v.norm(), 1e-9);
+    EXPECT_NEAR(slow.at(T).p.z() - b.z(), h, 1e-3);
+    double peak = 0.0;
+    for (int i = 0; i <= 400; ++i) {
+      const double t = (T + Ta) * i / 400.0;
+      const PointReference r = slow.at(t);
+      // On the plain swing's path: some point of it is within 0.5 mm.
+      double nearest = 1.0;
+      for (int j = 0; j <= 2000; ++j) {
+        nearest = std::min(nearest, (plain.at(T * j / 2000.0).p - r.p).norm());
+      }
+      EXPECT_LT(nearest, 5e-4) << t;
+      if (t > 0.0 && t + 1e-6 < T + Ta) {
+        const Eigen::Vector3d v_fd = (slow.at(t + 1e-7).p - r.p) / 1e-7;
+        EXPECT_LT((v_fd - r.v).norm(), 2e-3 * std::max(1.0, r.v.norm())) << t;
+      }
+      if (t > T) peak = std::max(peak, r.v.norm());
+    }
+    EXPECT_NEAR(peak, 0.2, 0.01);
+    // After the approach the search goes on down the normal as before.
+    EXPECT_NEAR(slow.at(T + Ta + 0.2, 0.05, 0.03).p.z(), b.z() - 0.01, 1e-9);
+  }
+}
+
 TEST(SwingTrajectory, KeepsSearchingDownTheNormalAfterAMissedTouchdownThenStops) {
   const Eigen::Vector3d n = -Eigen::Vector3d::UnitZ();  // a ceiling
   const SwingTrajectory swing(Eigen::Vector3d(0, 0, 1), n, Eigen::Vector3d(0.2, 0, 1), n, 0.05,

@@ -46,8 +46,44 @@ struct GaitConfig {
   /// the foot lagged its path and landed off target. The built-in crawls peak at 7.9 (wall,
   /// ceiling) and 10.2 rad/s (ground). The path is followed relative to the body as it is planned
   /// to move (on the ground it still shifts during the swing's first part,
-  /// ground_shift_into_swing), as the MPC's swing set-points feed it forward.
-  double swing_max_joint_speed_fraction = 1.0;
+  /// ground_shift_into_swing), as the MPC's swing set-points feed it forward. Below 1: a motor at
+  /// its speed limit has no torque left to follow the swing's deceleration (the simulator's motors
+  /// saturate as real ones do), and with swings planned at the limit feet overshot their touchdown
+  /// by up to 3.5 cm, their pads swinging on the ankle's springs. 0.8 together with the approach
+  /// below: 22 of 22 test walks at the goal (bench walk variants that held or fell), against 20
+  /// with the approach alone and 19 with 0.8 alone (docs/LOCOMOTION.md). For climbing swings;
+  /// ground swings have their own.
+  double swing_max_joint_speed_fraction = 0.8;
+  /// The same for swings that leave the ground. At 0.8 the slower ground swings (the body's shift
+  /// goes on into them, ground_shift_into_swing) put a tibia onto a ship rib in 3 of 4
+  /// ship_hull_ribs variants that walk at 1.0 (17, 22, 37 of `bench walk`).
+  double swing_max_joint_speed_fraction_ground = 1.0;
+  /// The fraction for a swing from a ground stance or not.
+  double swingMaxJointSpeedFraction(bool ground) const {
+    return ground ? swing_max_joint_speed_fraction_ground : swing_max_joint_speed_fraction;
+  }
+  /// Every climbing swing ends with a slow approach: the last touchdown_approach_m of its path
+  /// (along the new surface's normal) at a peak speed of touchdown_approach_speed_m_s (minimum
+  /// jerk; 0.094 s for 1 cm at 0.2 m/s), after the curve before it has brought the foot to rest.
+  /// The passive ankle's centring springs are soft (0.5 N·m/rad): where the curve ran into the
+  /// touchdown, the foot's deceleration swung the pad on them by up to 30°, at up to 19 rad/s, as
+  /// it touched, so pads met the surface 10-25° more tilted than planned and some turned over
+  /// (ceiling_to_wall 4 of `bench walk`: a safe hold, foot_slip). The approach gives the swinging
+  /// pad time to settle on its damped springs (time constant about 0.04 s). 0: none.
+  double touchdown_approach_m = 0.01;
+  double touchdown_approach_speed_m_s = 0.2;
+  /// The approach of swings that leave the ground (0: none). A 1 cm approach at full speed put a
+  /// tibia onto a rib in ship_hull_ribs variant 47, which walks without it (with both, the ground
+  /// pads of ground_to_wall 20, 23 and 29 land as planned; without, they turn over and hold).
+  double touchdown_approach_ground_m = 0.0;
+  double touchdownApproach_m(bool ground) const {
+    return ground ? touchdown_approach_ground_m : touchdown_approach_m;
+  }
+  /// How long that approach takes (minimum jerk at touchdown_approach_speed_m_s peak).
+  double touchdownApproach_s(bool ground) const {
+    const double h = touchdownApproach_m(ground);
+    return h > 0.0 ? 1.875 * h / touchdown_approach_speed_m_s : 0.0;
+  }
   /// Shifts last at least distance / max_body_speed and angle / max_body_rate (mean values).
   double max_body_speed_m_s = 0.4;
   double max_body_rate_rad_s = 0.6;
@@ -160,7 +196,8 @@ class GaitSchedule {
   FootholdPlan plan_;
   GaitConfig config_;
   double foot_length_m_ = 0.06;
-  double max_joint_speed_rad_s_ = 0.0;  ///< a swing's joints at most this fast
+  double max_joint_speed_rad_s_ = 0.0;         ///< a climbing swing's joints at most this fast
+  double max_joint_speed_ground_rad_s_ = 0.0;  ///< a ground swing's
   Eigen::Vector3d up_world_ = Eigen::Vector3d::UnitZ();
   std::vector<GaitPhase> phases_;
   std::vector<SwingTrajectory> swings_;  ///< per step

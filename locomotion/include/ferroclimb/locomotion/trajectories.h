@@ -53,7 +53,10 @@ enum class SwingTiming {
 
 /// The swing of one ankle centre: it leaves `p_from` along `n_from` (the old surface's normal),
 /// peaks about `clearance_m` off the surfaces and comes down onto `p_to` along `n_to`: a cubic
-/// Bézier curve whose end tangents are the normals, timed as `timing` says. Then, with a roll set,
+/// Bézier curve whose end tangents are the normals, timed as `timing` says. With an approach
+/// (`approach_m` > 0), that timing takes the foot to rest `approach_m` of arc short of `p_to` in
+/// `duration_s`, and the rest of the path follows in `approach_s` (minimum jerk in arc length):
+/// the same path, slowly at its end. Then, with a roll set,
 /// the pad that touched tilted at `p_to` is rolled flat onto its foothold (core/pad_landing.h): the
 /// ankle turns about the pivot (minimum jerk in angle). Past the end (a late touchdown) the ankle
 /// keeps descending along −n_to at `search_speed_m_s`, for at most `search_depth_m`.
@@ -62,7 +65,8 @@ class SwingTrajectory {
   SwingTrajectory() = default;
   SwingTrajectory(const Eigen::Vector3d& p_from, const Eigen::Vector3d& n_from,
                   const Eigen::Vector3d& p_to, const Eigen::Vector3d& n_to, double clearance_m,
-                  double duration_s, SwingTiming timing = SwingTiming::kMinJerkParameter);
+                  double duration_s, SwingTiming timing = SwingTiming::kMinJerkParameter,
+                  double approach_m = 0.0, double approach_s = 0.0);
 
   /// The roll after the curve: by `angle_rad` about the unit `axis` through `pivot`, over
   /// `duration_s`.
@@ -71,10 +75,12 @@ class SwingTrajectory {
 
   /// `t_s` since lift-off; beyond duration_s() the touchdown search.
   PointReference at(double t_s, double search_speed_m_s = 0.05, double search_depth_m = 0.03) const;
-  /// The curve's and the roll's time together.
-  double duration_s() const { return duration_s_ + roll_s_; }
+  /// The curve's (with its approach) and the roll's time together.
+  double duration_s() const { return duration_s_ + approach_s_ + roll_s_; }
   /// The curve's end, where the foot touches down: the roll's duration before duration_s().
-  double touchdown_s() const { return duration_s_; }
+  double touchdown_s() const { return duration_s_ + approach_s_; }
+  /// How long the approach at the curve's end takes (0: none).
+  double approach_s() const { return approach_s_; }
   double roll_s() const { return roll_s_; }
   const Eigen::Vector3d& target() const { return path_.controlPoints()[3]; }
   const Eigen::Vector3d& targetNormal() const { return n_to_; }
@@ -87,12 +93,16 @@ class SwingTrajectory {
   /// Curve parameter at arc length `l_m` (linear between the tabulated samples) and its
   /// derivative by arc length there.
   double parameterAt(double l_m, double* du_dl) const;
+  /// The curve at arc length l_m, moving at dl_dt along it.
+  PointReference onCurve(double l_m, double dl_dt) const;
 
   SwingPath path_;  ///< the curve (core/swing_path.h)
   /// Arc length from the start to parameter i / kArcSamples, by Simpson's rule per interval.
   std::array<double, kArcSamples + 1> arc_m_{};
   Eigen::Vector3d n_to_ = Eigen::Vector3d::UnitZ();
-  double duration_s_ = 1.0;
+  double duration_s_ = 1.0;  ///< of the curve up to its approach
+  double approach_m_ = 0.0;  ///< arc length of the approach, at most the curve's
+  double approach_s_ = 0.0;
   SwingTiming timing_ = SwingTiming::kMinJerkParameter;
   Eigen::Vector3d roll_pivot_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d roll_axis_ = Eigen::Vector3d::UnitZ();
