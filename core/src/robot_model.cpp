@@ -281,12 +281,16 @@ RigidBodyProperties RobotModel::rigidBody(const std::array<Eigen::Vector3d, kNum
     Eigen::Vector3d p;
     Eigen::Matrix3d I;  // about the part's own centre, base axes
   };
-  std::vector<Part> parts;
+  // A fixed array, no allocation: the controller calls this every tick (the MPC's solves, the
+  // release check's centre of mass).
+  std::array<Part, 1 + 6 * kNumLegs> parts;
+  size_t count = 0;
+  auto add = [&](const Part& part) { parts[count++] = part; };
   const Eigen::Vector3d& s = body_size_m_;
   Eigen::Matrix3d I_body = Eigen::Matrix3d::Zero();
   I_body.diagonal() << s.y() * s.y() + s.z() * s.z(), s.x() * s.x() + s.z() * s.z(),
       s.x() * s.x() + s.y() * s.y();
-  parts.push_back({body_mass_kg_, Eigen::Vector3d::Zero(), body_mass_kg_ / 12.0 * I_body});
+  add({body_mass_kg_, Eigen::Vector3d::Zero(), body_mass_kg_ / 12.0 * I_body});
   // Actuators as solid cylinders; their axis direction matters little at this size, so use the mean
   // inertia.
   const double r = 0.5 * actuator_.diameter_m, h = actuator_.length_m, ma = actuator_.mass_kg;
@@ -298,13 +302,12 @@ RigidBodyProperties RobotModel::rigidBody(const std::array<Eigen::Vector3d, kNum
     const Eigen::Vector3d& qi = q[index(l)];
     const Eigen::Vector3d hip = leg.p_base_hip(), pitch = leg.hipPitch_base(qi),
                           knee = leg.knee_base(qi), ankle = leg.ankle_base(qi);
-    parts.push_back({ma, hip, I_act});
-    parts.push_back({ma, pitch, I_act});
-    parts.push_back({ma, knee, I_act});
-    parts.push_back({0.5 * leg_link_mass_kg_, 0.5 * (pitch + knee), Eigen::Matrix3d::Zero()});
-    parts.push_back({0.5 * leg_link_mass_kg_, 0.5 * (knee + ankle), Eigen::Matrix3d::Zero()});
-    parts.push_back(
-        {foot_mass_kg_, ankle - 0.5 * leg_geometry_.foot_length_m * n, Eigen::Matrix3d::Zero()});
+    add({ma, hip, I_act});
+    add({ma, pitch, I_act});
+    add({ma, knee, I_act});
+    add({0.5 * leg_link_mass_kg_, 0.5 * (pitch + knee), Eigen::Matrix3d::Zero()});
+    add({0.5 * leg_link_mass_kg_, 0.5 * (knee + ankle), Eigen::Matrix3d::Zero()});
+    add({foot_mass_kg_, ankle - 0.5 * leg_geometry_.foot_length_m * n, Eigen::Matrix3d::Zero()});
   }
   RigidBodyProperties out;
   for (const auto& part : parts) {
