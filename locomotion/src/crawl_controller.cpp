@@ -410,11 +410,17 @@ struct CrawlController::Impl {
     // during the demagnetisation for its end. (An off sent 0.09 s after an on, when a foot steps
     // twice in a row, demagnetised only after the first pulse: the foot lifted still
     // half-magnetised and tore the body down.)
+    // A command sent in the tick a pulse completes may find the next one started (the driver
+    // handles its pulse first; the pulses' ends fall on control ticks): within half a tick of a
+    // pulse's end, the next pulse counts as under way. (Taken as released at the end of the
+    // first, ground_to_wall variant 0's RF lifted with its magnet at full force.)
     const MagnetParams& mp = robot.magnet();
     double start_s = t;
-    if (m.on && t < m.switched_s + mp.pulses_for_full_force * mp.switch_on_s) {
-      start_s =
-          m.switched_s + std::ceil((t - m.switched_s) / mp.switch_on_s - 1e-9) * mp.switch_on_s;
+    const double cycle_s = mp.pulses_for_full_force * mp.switch_on_s;
+    if (m.on && t < m.switched_s + cycle_s) {
+      const double pulses_done =
+          std::floor((t - m.switched_s + 0.5 * config.tick_period_s) / mp.switch_on_s);
+      start_s = m.switched_s + std::min(cycle_s, (pulses_done + 1.0) * mp.switch_on_s);
     } else if (!m.on && t < m.switched_s + mp.switch_off_s) {
       start_s = m.switched_s + mp.switch_off_s;
     }

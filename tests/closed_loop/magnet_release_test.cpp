@@ -92,5 +92,30 @@ TEST(MagnetRelease, AFootThatStepsTwiceInARowLiftsOnlyOnceItsMagnetIsOff) {
   }
 }
 
+TEST(MagnetRelease, AReleaseSentAsAPulseEndsWaitsForTheNextPulse) {
+  // ground_to_wall variant 0 of `bench walk`, on the simulator's true state: RF lands (step 3) and
+  // steps again at once (step 4, onto the wall); its release is sent in the very tick its first
+  // magnetisation pulse completes, where the driver has already started the second. Taken as
+  // released at the end of the first, RF lifted with its magnet at full force, the body pitched
+  // and a tibia hit the ground.
+  const test::PlannedVariant pv = test::planVariant("ground_to_wall", 0);
+  ASSERT_EQ(pv.planned.status, PlanStatus::kFound) << pv.planned.message;
+  SimRunOptions options;
+  options.plan = pv.planned.plan;
+  options.state = SimStateSource::kTruth;
+  options.duration_s = 40.0;
+  options.record_period_s = 0.002;  // every control tick
+  options.progress = false;
+  const SimRunResult r = runSimulation(pv.variant.scene, robot(), options);
+  EXPECT_FALSE(r.fell) << r.failure;
+  EXPECT_TRUE(r.goal_reached) << r.failure << ", steps " << r.steps_completed;
+  const std::vector<LiftOff> lifts = liftOffs(r);
+  for (const LiftOff& l : lifts) {
+    EXPECT_EQ(l.capacity_N, 0.0) << toString(l.leg) << " lifted at t = " << l.t_s
+                                 << " s with its magnet holding " << l.capacity_N << " N";
+  }
+  EXPECT_GE(lifts.size(), pv.planned.plan.steps.size());
+}
+
 }  // namespace
 }  // namespace ferroclimb
