@@ -35,6 +35,17 @@ Foothold foot(const nlohmann::json& j, const std::string& file, const std::strin
   return f;
 }
 
+// The stance's joint angles from an optional "joints" object ({"LF":[yaw, pitch, knee], ...});
+// NaN where the file has none (sim then solves the leg IK).
+void joints(const nlohmann::json& j, const std::string& file, const std::string& key,
+            PlanStance* s) {
+  for (Leg l : kAllLegs) s->q[index(l)].setConstant(std::numeric_limits<double>::quiet_NaN());
+  if (!j.contains("joints")) return;
+  for (Leg l : kAllLegs) {
+    s->q[index(l)] = vec(j.at("joints").at(toString(l)), file, key + ".joints." + toString(l));
+  }
+}
+
 }  // namespace
 
 PlanFile readPlanFile(const std::string& path) {
@@ -58,6 +69,7 @@ PlanFile readPlanFile(const std::string& path) {
     s.T_world_base = pose(j.at("start"), path, "start");
     for (Leg l : kAllLegs)
       s.feet[index(l)] = foot(j.at("start").at("feet").at(toString(l)), path, "start.feet");
+    joints(j.at("start"), path, "start", &s);
     plan.stances.push_back(s);
     for (const auto& js : j.at("steps")) {
       PlanStep st;
@@ -79,6 +91,7 @@ PlanFile readPlanFile(const std::string& path) {
       PlanStance next = plan.stances.back();
       next.T_world_base = st.T_world_base;
       next.feet[index(*leg)] = st.to;
+      joints(js, path, "steps", &next);
       plan.stances.push_back(next);
     }
     plan.T_world_base_final = pose(j.at("final"), path, "final");
@@ -106,6 +119,16 @@ nlohmann::json quatJson(const Eigen::Matrix3d& R) {
 nlohmann::json poseJson(const Eigen::Isometry3d& T) {
   return {{"base_position", toJson(Eigen::Vector3d(T.translation()))},
           {"base_quaternion_wxyz", quatJson(T.linear())}};
+}
+
+/// {"LF":[yaw, pitch, knee], ...}; null when any is not finite.
+nlohmann::json jointsJson(const PlanStance& s) {
+  nlohmann::json out = nlohmann::json::object();
+  for (Leg l : kAllLegs) {
+    if (!s.q[index(l)].allFinite()) return nullptr;
+    out[toString(l)] = toJson(s.q[index(l)]);
+  }
+  return out;
 }
 
 nlohmann::json footJson(const Foothold& f) {
@@ -142,6 +165,8 @@ nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::
          {"adhesion_margin", s.adhesion_margin},
          {"tilt_margin_rad", s.tilt_margin_rad},
          {"landing_tilt_rad", landingTilt_rad(robot, s, r.plan.stances[k + 1].q[index(s.leg)])}});
+    const nlohmann::json q = jointsJson(r.plan.stances[k + 1]);
+    if (!q.is_null()) steps.back()["joints"] = q;
     if (s.swing_clearance_m > 0.0) steps.back()["swing_clearance_m"] = s.swing_clearance_m;
     if (s.magnetise_before_shift) steps.back()["magnetise_before_shift"] = true;
   }
@@ -150,6 +175,10 @@ nlohmann::json planJson(const PlanResult& r, const PlanRequest& req, const std::
   nlohmann::json feet = nlohmann::json::object();
   for (Leg l : kAllLegs) feet[toString(l)] = footJson(req.start.feet[index(l)]);
   start["feet"] = feet;
+  if (found && !r.plan.stances.empty()) {
+    const nlohmann::json q = jointsJson(r.plan.stances.front());
+    if (!q.is_null()) start["joints"] = q;
+  }
   nlohmann::json out = {{"status", toString(r.status)},
                         {"message", r.message},
                         {"scene", scene},

@@ -92,6 +92,7 @@ std::string simTraceCsv(const SimRunResult& r) {
   }
   for (int j = 0; j < kNumJoints; ++j) out << ",tau" << j << "_Nm";
   for (int j = 0; j < kNumJoints; ++j) out << ",dq" << j << "_rad_s";
+  for (int j = 0; j < kNumJoints; ++j) out << ",q" << j << "_rad";
   out << "\n";
   for (const SimSample& s : r.samples) {
     out << s.t_s << "," << s.p_world_base.x() << "," << s.p_world_base.y() << ","
@@ -107,6 +108,7 @@ std::string simTraceCsv(const SimRunResult& r) {
     }
     for (double v : s.tau_Nm) out << "," << v;
     for (double v : s.dq_rad_s) out << "," << v;
+    for (double v : s.q_rad) out << "," << v;
     out << "\n";
   }
   return out.str();

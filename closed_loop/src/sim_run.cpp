@@ -100,14 +100,23 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
       throw InputError("sim: the plan does not start at stance '" + start.name + "' of " +
                        scene.source_file);
     }
-    // Joint angles of every stance (a plan read from JSON has none): the leg IK.
+    // Joint angles of every stance: the plan's own (the branch the planner checked), where they
+    // stand on the stance's foothold; else (a plan file written without them) the leg IK.
     for (size_t k = 0; k < plan.stances.size(); ++k) {
       PlanStance& s = plan.stances[k];
       const Eigen::Isometry3d T_base_world = s.T_world_base.inverse();
       for (Leg leg : kAllLegs) {
         const Foothold& f = s.feet[index(leg)];
         const Eigen::Vector3d n_base = T_base_world.linear() * f.n_world;
-        const IkResult ik = robot.leg(leg).inverseFoot(T_base_world * f.p_world, n_base);
+        const LegKinematics& kin = robot.leg(leg);
+        const Eigen::Vector3d& q_plan = s.q[index(leg)];
+        const Eigen::Vector3d ankle =
+            T_base_world * f.p_world + kin.geometry().foot_length_m * n_base.normalized();
+        if (q_plan.allFinite() && kin.withinLimits(q_plan) &&
+            (kin.ankle_base(q_plan) - ankle).norm() < 1e-3) {
+          continue;
+        }
+        const IkResult ik = kin.inverseFoot(T_base_world * f.p_world, n_base);
         if (ik.status != IkStatus::kOk) {
           throw InputError("sim: plan stance " + std::to_string(k) + ": leg " + toString(leg) +
                            " cannot reach its foothold (" + toString(ik.status) + ")");
@@ -188,6 +197,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     s.q_world_base = Eigen::Quaterniond(truth.T_world_base.linear());
     for (int i = 0; i < kNumJoints; ++i) {
       s.tau_Nm[i] = truth.tau[i];
+      s.q_rad[i] = truth.q[i];
       s.dq_rad_s[i] = truth.dq[i];
     }
     for (Leg leg : kAllLegs) {

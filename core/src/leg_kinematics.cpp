@@ -170,6 +170,28 @@ IkResult LegKinematics::inverseOnBranch(const Eigen::Vector3d& p_base_ankle,
   return result;
 }
 
+Eigen::Vector3d LegKinematics::reachOnBranch(const Eigen::Vector3d& p_base_ankle,
+                                             const Eigen::Vector3d& q_branch,
+                                             double min_knee_bend_rad) const {
+  const Eigen::Vector3d d = p_base_ankle - p_base_hip_;
+  const double rho = std::hypot(d.x(), d.y());
+  const bool reach_over = reachesOver(q_branch);
+  // The leg's plane: the yaw towards the target (as inverse() chooses it), or q_branch's on the
+  // yaw axis.
+  const double q1 =
+      rho < 1e-9 ? q_branch[0]
+                 : wrapAngle(std::atan2(d.y(), d.x()) + (reach_over ? kPi : 0.0) - zero_yaw_rad_);
+  const double u = rho < 1e-9 ? 0.0 : (reach_over ? -rho : rho);
+  const double l1 = geometry_.femur_length_m, l2 = geometry_.tibia_length_m;
+  const double a = u - geometry_.coxa_length_m, w = -d.z();
+  const double c3 = std::clamp((a * a + w * w - l1 * l1 - l2 * l2) / (2.0 * l1 * l2), -1.0,
+                               std::cos(std::max(min_knee_bend_rad, 0.0)));
+  const double q3 = (kneeUp(q_branch) ? 1.0 : -1.0) * std::acos(c3);
+  const double q2 =
+      wrapAngle(std::atan2(w, a) - std::atan2(l2 * std::sin(q3), l1 + l2 * std::cos(q3)));
+  return Eigen::Vector3d(q1, q2, q3);
+}
+
 Eigen::Vector3d LegKinematics::tibiaDirection_base(const Eigen::Vector3d& q) const {
   const double yaw = zero_yaw_rad_ + q[0];
   const Eigen::Vector3d x_leg(std::cos(yaw), std::sin(yaw), 0.0);

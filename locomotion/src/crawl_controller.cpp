@@ -225,7 +225,10 @@ struct CrawlController::Impl {
     Eigen::Vector3d pivot = Eigen::Vector3d::Zero();   ///< on the pad's lowest edge
     Eigen::Vector3d axis = Eigen::Vector3d::Unit(0);   ///< turns the pad's face normal onto n
     Eigen::Vector3d ankle0 = Eigen::Vector3d::Zero();  ///< where the ankle touched
-    Eigen::Vector3d n = Eigen::Vector3d::Unit(2);      ///< the planned surface normal
+    /// Where the ankle stood when the roll stopped: a pad pressed flat from an edge is pressed
+    /// along the normal from there.
+    Eigen::Vector3d ankle_stopped = Eigen::Vector3d::Zero();
+    Eigen::Vector3d n = Eigen::Vector3d::Unit(2);  ///< the planned surface normal
     /// A point of the foothold's plane: the pad is flat where the ankle stands foot_length above
     /// it. (The plane through the pivot need not be: the pivot is where the tibia's axis says the
     /// pad's lowest edge is, and a pad that swung on its springs touched elsewhere.)
@@ -263,6 +266,7 @@ struct CrawlController::Impl {
       roll.leg = leg;
       roll.start_s = roll.stopped_s = t;
       roll.stopped = true;  // nothing to roll: it settles (the pivot is not used)
+      roll.ankle_stopped = ankle;
       roll.touched_at_s = touched_at_s;
       roll.ankle0 = roll.last_ankle = ankle;
       return true;
@@ -335,7 +339,15 @@ struct CrawlController::Impl {
       // the touchdown press, with the leg's full gains (writeCommand; the swing's, as stiff as the
       // stance's) instead of the roll's soft ones: the soft 15 N press did not flatten a pad left
       // 15° tilted on a wall against its springs; this one does.
-      if (roll.on_edge) *p -= (padHeight_m(*p) + config.touchdown_press_m) * roll.n;
+      // Along the normal only: the reference keeps where the ankle stood when the roll stopped
+      // across it. (Following the ankle across as well, the joints' stiffness, not isotropic in
+      // space, pushed the ankle sideways with every tick's press: a ground pad touched 12° tilted
+      // was tipped over its edge to 43° in 0.2 s, and the body rose 4 cm until a knee hit.)
+      if (roll.on_edge) {
+        const Eigen::Vector3d& n = roll.n;
+        *p = roll.ankle_stopped + n.dot(*p - roll.ankle_stopped) * n -
+             (padHeight_m(*p) + config.touchdown_press_m) * n;
+      }
       return;
     }
     const MinJerk m = minJerk((t - roll.start_s) / roll.duration_s);
@@ -582,6 +594,7 @@ struct CrawlController::Impl {
           } else if (dragged || done) {
             roll.stopped = true;
             roll.stopped_s = t;
+            roll.ankle_stopped = estimator.ankle_world(leg);
           }
         }
         // Settled once the ankle has (nearly) stopped following the pad, at the latest after

@@ -39,6 +39,20 @@ double swingOffsetWeight(const GaitSchedule& schedule, double t_s) {
   return 1.0 - s * s * (3.0 - 2.0 * s);
 }
 
+// The plan's joints of `leg` in the stance it holds during `phase`: the stance before the step
+// (the stance after it for the step's own leg, landed early), the last stance in the final shift.
+const Eigen::Vector3d& plannedStanceJoints(const GaitSchedule& schedule, int phase, Leg leg) {
+  const FootholdPlan& plan = schedule.plan();
+  const int step = schedule.phases()[phase].step;
+  size_t k = plan.stances.size() - 1;
+  if (step >= 0) k = plan.steps[step].leg == leg ? step + 1 : step;
+  return plan.stances[std::min(k, plan.stances.size() - 1)].q[index(leg)];
+}
+
+// A stance knee is held bent at least this much to its planned side (the ankle then reaches
+// 0.5 mm short of the stretched leg).
+constexpr double kMinStanceKneeBend_rad = 0.1;
+
 }  // namespace
 
 bool ankleIkFrom(const LegKinematics& leg, const Eigen::Vector3d& p_base_ankle,
@@ -406,8 +420,27 @@ void MpcTracker::stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since
   const Eigen::Vector3d r_world = held - p;
   const Eigen::Vector3d p_base_ankle = R.transpose() * r_world;
   const Eigen::Vector3d q_solution = active_.q_at_solve[i] + active_.dq[i] * since_solve_s;
+  const LegKinematics& kin = robot_.leg(leg);
   Eigen::Vector3d q = q_solution;
-  if (!ankleIkFrom(robot_.leg(leg), p_base_ankle, &q)) {
+  const bool reached = ankleIkFrom(kin, p_base_ankle, &q);
+  // On the branch the plan stands on, never stretched: a pad that rolled flat a centimetre beyond
+  // its foothold left a leg planned 1.5 cm short of its full reach stretched; the set-point,
+  // following the measured joints, let its knee pass straight (wall_to_ceiling, seed 2, LF, on the
+  // ceiling) onto the other branch, where the knee met the ceiling as the body turned up to it.
+  const Eigen::Vector3d& q_branch = plannedStanceJoints(*in.schedule, in.phase, leg);
+  if (q_branch.allFinite() && (!reached || kin.kneeUp(q) != kin.kneeUp(q_branch) ||
+                               std::abs(q[2]) < kMinStanceKneeBend_rad)) {
+    const Eigen::Vector3d q_held =
+        kin.reachOnBranch(p_base_ankle, q_branch, kMinStanceKneeBend_rad);
+    if (kin.withinLimits(q_held)) {
+      // Held at the bend (or back on its branch): the joints stand, and the PID's stiffness pulls
+      // the ankle towards the reach.
+      out_.q[i] = q_held;
+      out_.dq[i].setZero();
+      return;
+    }
+  }
+  if (!reached) {
     // Out of reach or limits: the solution's own joint motion.
     out_.q[i] = q_solution;
     out_.dq[i] = active_.dq[i];
@@ -415,7 +448,7 @@ void MpcTracker::stanceSetpoint(const MpcTrackerInput& in, Leg leg, double since
   }
   // The ankle still in the world: 0 = v + R (ω × r_base + J q̇).
   const Eigen::Vector3d v_base_ankle = -(R.transpose() * v) - w_base.cross(p_base_ankle);
-  const Eigen::PartialPivLU<Eigen::Matrix3d> lu(robot_.leg(leg).jacobian(q));
+  const Eigen::PartialPivLU<Eigen::Matrix3d> lu(kin.jacobian(q));
   out_.q[i] = q;
   out_.dq[i] =
       std::abs(lu.determinant()) > 1e-9 ? Eigen::Vector3d(lu.solve(v_base_ankle)) : active_.dq[i];

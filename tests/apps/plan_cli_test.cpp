@@ -70,6 +70,30 @@ TEST_F(PlanCli, ACornerPlanWaitsForTheMagnetsOfTheFeetThatNeedThem) {
   EXPECT_EQ(run("plan --check " + path("plan.json")).exit_code, 0);
 }
 
+// Each stance's joint angles (the IK branch the planner checked the legs' clearance on) are in
+// the file, so that `sim --plan` walks the branch that was planned; a file without them still
+// reads (sim then solves the IK), a malformed entry is bad input naming it.
+TEST_F(PlanCli, WritesTheJointsOfEveryStance) {
+  ASSERT_EQ(run("plan --scene wall_to_ceiling --seed 2 --out " + path("plan.json")).exit_code, 0);
+  auto plan = nlohmann::json::parse(read(path("plan.json")));
+  std::vector<nlohmann::json> stances = {plan["start"]};
+  for (const auto& s : plan["steps"]) stances.push_back(s);
+  for (const auto& s : stances) {
+    ASSERT_TRUE(s.contains("joints")) << s.dump();
+    for (const char* leg : {"LF", "RF", "LH", "RH"}) {
+      ASSERT_EQ(s["joints"][leg].size(), 3u) << s.dump();
+      for (const auto& q : s["joints"][leg]) EXPECT_LT(std::abs(q.get<double>()), 3.15);
+    }
+  }
+  for (auto& s : plan["steps"]) s.erase("joints");
+  plan["start"].erase("joints");
+  write(path("bare.json"), plan.dump());
+  EXPECT_EQ(run("plan --check " + path("bare.json")).exit_code, 0);
+  plan["steps"][1]["joints"] = {{"LF", {0.1, 0.2}}};
+  write(path("bad.json"), plan.dump());
+  expectBadInput("plan --check " + path("bad.json"), "joints");
+}
+
 TEST_F(PlanCli, WritesTheSearchTraceAndRefusesAMalformedSwingClearance) {
   const Result r = run("plan --scene wall --goal near --out " + path("plan.json") + " --trace " +
                        path("trace.txt"));

@@ -17,6 +17,7 @@
 #include "ferroclimb/core/robot_model.h"
 #include "ferroclimb/datasets/scene.h"
 #include "ferroclimb/datasets/scene_mesh.h"
+#include "ferroclimb/drivers/hardware_interface.h"
 #include "ferroclimb/foothold_planner/foothold_planner.h"
 
 namespace ferroclimb {
@@ -87,6 +88,20 @@ TEST_P(CornerPlanSim, MpcWalksThePlannersPlanToTheGoalAndRollsEveryTiltedPadFlat
     }
   }
   EXPECT_GE(rolled, 1) << "a corner walk lands pads beyond the flip angle";
+
+  // Every knee stays on the side the plan bends it to (the planner checked the legs' clearance on
+  // that branch; a stretched stance knee that passed straight met the ceiling as the body turned
+  // up to it).
+  for (Leg leg : kAllLegs) {
+    const double side = planned.plan.stances.front().q[index(leg)][2] >= 0.0 ? 1.0 : -1.0;
+    double least = 1e9, at = 0.0;
+    for (const SimSample& s : r.samples) {
+      const double bend = side * s.q_rad[jointIndex(leg, 2)];
+      if (bend < least) least = bend, at = s.t_s;
+    }
+    EXPECT_GT(least, 0.0) << name << ": " << toString(leg) << "'s knee passed straight, " << least
+                          << " rad at t = " << at << " s";
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(

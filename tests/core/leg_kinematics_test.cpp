@@ -97,6 +97,47 @@ TEST_F(LegKinematicsTest, TellsTheBranchOfJointAnglesAndSolvesOnIt) {
   EXPECT_GT(over, 10);        // ... reaching over occur among the random postures
 }
 
+TEST_F(LegKinematicsTest, ReachesOnItsBranchWithTheKneeBentAtLeastTheMinimum) {
+  // Within the reach at the minimum bend: the branch's own IK. Beyond it (up to a stretched leg
+  // and further): the knee at the minimum bend on the branch's side, the leg pointed at the target
+  // (the hip pitch joint, the ankle and the target on one line).
+  std::mt19937 rng(5);
+  const double min_bend = 0.1;
+  int within = 0, beyond = 0;
+  for (Leg l : kAllLegs) {
+    const LegKinematics& leg = model_.leg(l);
+    for (int i = 0; i < 500; ++i) {
+      const Eigen::Vector3d q = randomJointsWithinLimits(rng);
+      const Eigen::Vector3d p = leg.ankle_base(q);
+      if (leg.inverse(p).status == IkStatus::kSingular) continue;
+      const Eigen::Vector3d hip = leg.hipPitch_base(q);
+      // The same target, and one pushed out 0-5 cm along the leg.
+      const double push = std::uniform_real_distribution<double>(0.0, 0.05)(rng);
+      const Eigen::Vector3d far = p + push * (p - hip).normalized();
+      for (int k = 0; k < 2; ++k) {
+        const Eigen::Vector3d& target = k == 0 ? p : far;
+        const Eigen::Vector3d r = leg.reachOnBranch(target, q, min_bend);
+        EXPECT_EQ(leg.kneeUp(r), leg.kneeUp(q)) << q.transpose();
+        EXPECT_EQ(leg.reachesOver(r), leg.reachesOver(q)) << q.transpose();
+        EXPECT_GE(std::abs(r[2]), min_bend - 1e-9);
+        const Eigen::Vector3d a = leg.ankle_base(r);
+        if (std::abs(q[2]) >= min_bend && k == 0) {
+          EXPECT_LT((a - p).norm(), 1e-9) << q.transpose();
+          ++within;
+        } else if (std::abs(r[2]) < min_bend + 1e-9) {
+          // Held at the bend: short of the target along the line from the hip pitch joint.
+          const Eigen::Vector3d h = leg.hipPitch_base(r);
+          EXPECT_LT((a - h).normalized().cross((target - h).normalized()).norm(), 1e-6);
+          EXPECT_LE((a - h).norm(), (target - h).norm() + 1e-9);
+          ++beyond;
+        }
+      }
+    }
+  }
+  EXPECT_GT(within, 1000);
+  EXPECT_GT(beyond, 100);
+}
+
 TEST_F(LegKinematicsTest, ChoosesTheInsectPostureAtTheNominalStance) {
   const auto feet = model_.nominalFeet_base();
   for (Leg l : kAllLegs) {

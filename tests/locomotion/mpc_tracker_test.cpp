@@ -139,6 +139,31 @@ LoopResult runLoop(const std::string& scene_name, double duration_s,
   return result;
 }
 
+// The joints measured as the estimate has them, and a tracker input standing on all four feet at
+// t_s with the magnets holding 140 N.
+RobotMeasurement measuredAs(const BaseEstimate& estimate) {
+  RobotMeasurement m;
+  for (Leg l : kAllLegs) {
+    for (int j = 0; j < kJointsPerLeg; ++j) {
+      m.joints[jointIndex(l, j)].position_rad = estimate.q_legs[index(l)][j];
+    }
+  }
+  return m;
+}
+
+MpcTrackerInput standingInput(const RobotMeasurement& m, const BaseEstimate& estimate,
+                              const GaitSchedule& schedule, double t_s) {
+  MpcTrackerInput in;
+  in.measurement = &m;
+  in.estimate = &estimate;
+  in.schedule = &schedule;
+  in.allowed_adhesion_N = [](Leg, double, double) { return 140.0; };
+  in.stance.fill(true);
+  in.t_s = t_s;
+  in.phase = schedule.phaseAt(t_s);
+  return in;
+}
+
 class MpcTrackerCrawl : public ::testing::TestWithParam<std::string> {};
 
 // The tracker follows the gait: no fatal failure, few failed solves, the body near its reference,
@@ -194,20 +219,8 @@ TEST(MpcTracker, SwingStartsWhereTheFootLiftedAndEndsOnTheFoothold) {
     const Eigen::Vector3d target = l == leg ? off : schedule.foot(l, lift_s).ankle_world.p;
     ASSERT_TRUE(ankleIkFrom(robot.leg(l), T_base_world * target, &estimate.q_legs[index(l)]));
   }
-  RobotMeasurement m;
-  for (Leg l : kAllLegs) {
-    for (int j = 0; j < kJointsPerLeg; ++j) {
-      m.joints[jointIndex(l, j)].position_rad = estimate.q_legs[index(l)][j];
-    }
-  }
-  MpcTrackerInput in;
-  in.measurement = &m;
-  in.estimate = &estimate;
-  in.schedule = &schedule;
-  in.allowed_adhesion_N = [](Leg, double, double) { return 140.0; };
-  in.stance.fill(true);
-  in.t_s = lift_s - 0.02;
-  in.phase = schedule.phaseAt(in.t_s);
+  const RobotMeasurement m = measuredAs(estimate);
+  MpcTrackerInput in = standingInput(m, estimate, schedule, lift_s - 0.02);
   tracker.update(in);
   in.stance[i] = false;
   in.t_s = lift_s;
@@ -223,6 +236,44 @@ TEST(MpcTracker, SwingStartsWhereTheFootLiftedAndEndsOnTheFoothold) {
   const Eigen::Vector3d end = estimate.T_world_base * robot.leg(leg).ankle_base(late.q[i]);
   const Eigen::Vector3d target = schedule.foot(leg, swing.start_s + swing.motion_s).ankle_world.p;
   EXPECT_LT((end - target).norm(), 0.002);
+}
+
+// A stance leg measured stretched with its knee just past straight, on the other side from the
+// plan's: the set-point bends the knee back to the plan's side (at least 0.1 rad) and keeps the
+// ankle where it stands. (Following the measured joints, a stretched stance knee passed over to
+// the other branch, where on a corner it met the ceiling: docs/LOCOMOTION.md.)
+TEST(MpcTracker, HoldsAStretchedStanceKneeBentOnThePlannedSide) {
+  const RobotModel& robot = referenceRobot();
+  const Scene scene = storedScene("flat_ground");
+  const FootholdPlan plan = crawlOnScene(scene);
+  const GaitSchedule schedule(plan, robot, GaitConfig::forMagnet(robot.magnet()),
+                              scene.gravity_world, 0.0);
+  MpcConfig config;
+  config.time_limit_s = 10.0;
+  MpcTracker tracker(robot, config, 2.0, 0.01, 0.002, 5, scene.gravity_world);
+  const Leg leg = Leg::kLF;
+  const int i = index(leg);
+  const Eigen::Vector3d& planned = plan.stances.front().q[i];
+  ASSERT_GT(planned[2], 0.5) << "the plan stands on the knee-up branch";
+
+  BaseEstimate estimate;
+  estimate.T_world_base = plan.stances.front().T_world_base;
+  estimate.q_legs = plan.stances.front().q;
+  // The ankle as far below the hip as planned, the leg stretched, the knee 0.02 rad past straight.
+  const LegKinematics& kin = robot.leg(leg);
+  const double drop = kin.hipPitch_base(planned).z() - kin.ankle_base(planned).z();
+  const double l = kin.geometry().femur_length_m + kin.geometry().tibia_length_m;
+  estimate.q_legs[i] = Eigen::Vector3d(planned[0], std::asin(drop / l) + 0.01, -0.02);
+  const RobotMeasurement m = measuredAs(estimate);
+  const MpcTrackerOutput& out = tracker.update(standingInput(m, estimate, schedule, 0.0));
+  ASSERT_TRUE(out.have_solution);
+  EXPECT_GE(out.q[i][2], 0.1 - 1e-9) << "knee " << out.q[i][2];
+  const Eigen::Vector3d stands = kin.ankle_base(estimate.q_legs[i]);
+  EXPECT_LT((kin.ankle_base(out.q[i]) - stands).norm(), 0.002);
+  // The other legs, bent as planned, follow the solution as before.
+  for (Leg other : {Leg::kRF, Leg::kLH, Leg::kRH}) {
+    EXPECT_LT((out.q[index(other)] - estimate.q_legs[index(other)]).norm(), 0.05);
+  }
 }
 
 /// The robot standing in its first stance on flat_ground, the tracker updated tick by tick.

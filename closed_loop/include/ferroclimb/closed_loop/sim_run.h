@@ -115,6 +115,7 @@ struct SimSample {
   Eigen::Vector3d support_normal_world = Eigen::Vector3d::UnitZ();
   Eigen::Quaterniond q_world_base = Eigen::Quaterniond::Identity();
   std::array<double, kNumJoints> tau_Nm{};    ///< joint torques (the motors' output)
+  std::array<double, kNumJoints> q_rad{};     ///< joint angles
   std::array<double, kNumJoints> dq_rad_s{};  ///< joint speeds
   std::array<FootSample, kNumLegs> feet{};
 };

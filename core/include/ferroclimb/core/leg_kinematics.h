@@ -125,6 +125,13 @@ class LegKinematics {
   /// the joint limits, kOutOfLimits beyond them; kUnreachable where the branch has none).
   IkResult inverseOnBranch(const Eigen::Vector3d& p_base_ankle,
                            const Eigen::Vector3d& q_branch) const;
+  /// The joints on the branch of q_branch (its knee side and reach-over) whose ankle comes
+  /// nearest p_base_ankle with the knee bent by at least min_knee_bend_rad: the branch's exact IK
+  /// where the target lies within that reach, else the knee at that bend with the leg pointed at
+  /// the target (a stretched leg's knee may fall to either side; this one stays on its branch).
+  /// Joint limits are not applied. On the yaw axis the yaw of q_branch is kept.
+  Eigen::Vector3d reachOnBranch(const Eigen::Vector3d& p_base_ankle,
+                                const Eigen::Vector3d& q_branch, double min_knee_bend_rad) const;
 
   bool withinLimits(const Eigen::Vector3d& q) const;
   /// Within the limits shrunk by joint_limit_margin_rad: what the planner plans with.
