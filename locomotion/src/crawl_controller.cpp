@@ -338,7 +338,8 @@ struct CrawlController::Impl {
       // A pad still on an edge is pressed down to where a flat pad puts the ankle, and further by
       // the touchdown press, with the leg's full gains (writeCommand; the swing's, as stiff as the
       // stance's) instead of the roll's soft ones: the soft 15 N press did not flatten a pad left
-      // 15° tilted on a wall against its springs; this one does.
+      // 15° tilted on a wall against its springs; this one does. On ground the roll's gains stay
+      // (pad_edge_press_soft_on_ground: there the full press lifted the body).
       // Along the normal only: the reference keeps where the ankle stood when the roll stopped
       // across it. (Following the ankle across as well, the joints' stiffness, not isotropic in
       // space, pushed the ankle sideways with every tick's press: a ground pad touched 12° tilted
@@ -358,6 +359,12 @@ struct CrawlController::Impl {
   }
 
   double footLength() const { return robot.legGeometry().foot_length_m; }
+
+  /// A foothold of normal n on ground: within the gait's ground tilt of up.
+  bool groundFoothold(const Eigen::Vector3d& n) const {
+    return n.normalized().dot(-gravity.normalized()) >=
+           std::cos(config.gait.ground_max_tilt_deg * M_PI / 180.0);
+  }
 
   /// When the rolling pad is expected to stand, settled, and take load. Until then the swing
   /// phase stays open, so the body's next shift starts no earlier: the support the shift needs
@@ -895,7 +902,8 @@ struct CrawlController::Impl {
         jc.torque_ff_Nm = tau_ff[i][j];
         jc.kp_Nm_per_rad = st ? config.kp_stance_Nm_per_rad : config.kp_swing_Nm_per_rad;
         jc.kd_Nm_s_per_rad = st ? config.kd_stance_Nm_s_per_rad : config.kd_swing_Nm_s_per_rad;
-        if (!holding && roll.active && roll.leg == leg && !roll.on_edge) {
+        if (!holding && roll.active && roll.leg == leg &&
+            (!roll.on_edge || (config.pad_edge_press_soft_on_ground && groundFoothold(roll.n)))) {
           jc.kp_Nm_per_rad = config.kp_roll_Nm_per_rad;
           jc.kd_Nm_s_per_rad = config.kd_roll_Nm_s_per_rad;
         }

@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "ferroclimb/closed_loop/sim_run.h"
@@ -67,6 +68,39 @@ TEST(EdgePress, APadTouchingOnAnEdgeIsPressedFlatNotTippedOver) {
   }
   EXPECT_GE(pressed, 8);
 }
+
+// On ground the other feet hold the robot by its weight alone (about 110 N): a pad standing on its
+// edge is pressed with the roll's soft gains there. With the leg's full gains the press (50-70 N)
+// lifted the body: ground_to_wall 45 (on the simulator's truth) rose 11 cm above its reference
+// until a released foot let go and a knee hit the floor; ground_to_wall 23 (on the estimate) held
+// after a foot slid. The body stays within 3 cm of the gait's height and both reach the goal.
+class GroundEdgePress : public ::testing::TestWithParam<std::tuple<int, SimStateSource>> {};
+
+TEST_P(GroundEdgePress, APadPressedOnItsEdgeOnTheGroundDoesNotLiftTheBody) {
+  const auto [index, state] = GetParam();
+  const test::PlannedVariant pv = test::planVariant("ground_to_wall", index);
+  ASSERT_EQ(pv.planned.status, PlanStatus::kFound) << pv.planned.message;
+  SimRunOptions options;
+  options.controller = ControllerKind::kMpc;
+  options.duration_s = 40.0;
+  options.progress = false;
+  options.state = state;
+  options.plan = pv.planned.plan;
+  const SimRunResult r = runSimulation(pv.variant.scene, test::referenceRobot(), options);
+  EXPECT_TRUE(r.goal_reached) << r.failure << ", steps " << r.steps_completed;
+  EXPECT_FALSE(r.fell) << r.failure;
+  const Eigen::Vector3d up = -pv.variant.scene.gravity_world.normalized();
+  double rise = 0.0, at = 0.0;
+  for (const SimSample& s : r.samples) {
+    const double d = (s.p_world_base - s.p_world_base_ref).dot(up);
+    if (d > rise) rise = d, at = s.t_s;
+  }
+  EXPECT_LT(rise, 0.03) << "the body rose " << rise << " m above its reference at " << at << " s";
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, GroundEdgePress,
+                         ::testing::Values(std::make_tuple(45, SimStateSource::kTruth),
+                                           std::make_tuple(23, SimStateSource::kEstimated)));
 
 }  // namespace
 }  // namespace ferroclimb

@@ -129,6 +129,13 @@ struct CrawlControllerConfig {
   /// ... and at most this long while it still stands on an edge (pad_edge_height_m), flattening
   /// under the press.
   double pad_roll_flatten_s = 0.4;
+  /// That press uses the leg's full gains, except on ground (a foothold normal within
+  /// gait.ground_max_tilt_deg of up), where it keeps the roll's: there the other feet hold the
+  /// robot by its weight alone (about 110 N), and a full-gain press (50-70 N on a pad standing
+  /// 20° on its edge) lifted the body by up to 11 cm until a released foot let go (ground_to_wall
+  /// 23 and 45 of `bench walk`: a foot_slip hold, a fall). On walls and ceilings the stance
+  /// magnets hold it.
+  bool pad_edge_press_soft_on_ground = true;
   double pad_roll_min_settle_s = 0.02;
   double pad_roll_settled_speed_m_s = 0.02;
   /// The landing magnet is commanded on no earlier than the schedule's lead and only once the
