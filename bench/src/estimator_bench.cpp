@@ -139,19 +139,25 @@ int runEstimatorBench(const std::vector<std::string>& args) {
   };
 
   std::vector<Run> runs;
-  std::vector<double> update_us;
+  // CPU time per tick of the filter (every run but the baseline's) and of the leg-odometry
+  // baseline, on the same scenes.
+  std::vector<double> update_us, baseline_update_us;
+  const auto costJson = [](std::vector<double>& us) {
+    std::sort(us.begin(), us.end());
+    return nlohmann::json{
+        {"updates", us.size()},
+        {"median", jsonNumber(percentile(us, 0.5))},
+        {"p99", jsonNumber(percentile(us, 0.99))},
+        {"max", us.empty() ? nlohmann::json(nullptr) : nlohmann::json(us.back())}};
+  };
   nlohmann::json report = {{"duration_s", duration_s}, {"corner_seeds", corner_seeds}};
   const auto save = [&] {
     if (out.empty()) return;
     nlohmann::json j = report;
     j["runs"] = nlohmann::json::array();
     for (const Run& r : runs) j["runs"].push_back(runJson(r));
-    std::sort(update_us.begin(), update_us.end());
-    j["update_us"] = {
-        {"updates", update_us.size()},
-        {"median", jsonNumber(percentile(update_us, 0.5))},
-        {"p99", jsonNumber(percentile(update_us, 0.99))},
-        {"max", update_us.empty() ? nlohmann::json(nullptr) : nlohmann::json(update_us.back())}};
+    j["update_us"] = costJson(update_us);
+    j["baseline_update_us"] = costJson(baseline_update_us);
     std::filesystem::create_directories(out);
     const std::string file = out + "/estimator_bench.json";
     std::ofstream f(file + ".tmp");
@@ -166,10 +172,8 @@ int runEstimatorBench(const std::vector<std::string>& args) {
               "slips");
   const auto record = [&](Run run, double truth_speed) {
     run.outcome = outcomeOf(run.r, run.kind == "corner");
-    if (run.source != "legs (baseline)") {
-      update_us.insert(update_us.end(), run.r.estimate.update_us.begin(),
-                       run.r.estimate.update_us.end());
-    }
+    std::vector<double>& cost = run.source != "legs (baseline)" ? update_us : baseline_update_us;
+    cost.insert(cost.end(), run.r.estimate.update_us.begin(), run.r.estimate.update_us.end());
     run.r.samples.clear();
     run.r.estimate.update_us.clear();
     printRow(run, truth_speed);
@@ -232,12 +236,15 @@ int runEstimatorBench(const std::vector<std::string>& args) {
     }
   }
 
-  std::sort(update_us.begin(), update_us.end());
-  std::printf(
-      "\nfilter update (IMU propagation + every foot's corrections), CPU time per tick: "
-      "median %.1f us, p99 %.1f us, max %.1f us over %zu updates\n",
-      percentile(update_us, 0.5), percentile(update_us, 0.99),
-      update_us.empty() ? NAN : update_us.back(), update_us.size());
+  const auto printCost = [](const char* what, std::vector<double>& us) {
+    std::sort(us.begin(), us.end());
+    std::printf(
+        "%s, CPU time per tick: median %.1f us, p99 %.1f us, max %.1f us over %zu updates\n", what,
+        percentile(us, 0.5), percentile(us, 0.99), us.empty() ? NAN : us.back(), us.size());
+  };
+  std::printf("\n");
+  printCost("filter update (IMU propagation + every foot's corrections)", update_us);
+  printCost("leg odometry (the baseline)", baseline_update_us);
   int falls = 0;
   for (const Run& r : runs) {
     if (r.source != "legs (baseline)" && r.outcome == "fell") ++falls;

@@ -242,7 +242,7 @@ SimRunResult runSimulation(const Scene& scene, const RobotModel& robot,
     est.slips_rejected = tel.estimator_slips;
     est.gate_refusals = tel.estimator_gate_refusals;
     est.force_refusals = tel.estimator_force_refusals;
-    if (options.state != SimStateSource::kLegs) est.update_us.push_back(tel.estimator_update_us);
+    est.update_us.push_back(tel.estimator_update_us);
   };
 
   bool hold_reported = false;

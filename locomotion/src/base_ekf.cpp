@@ -4,7 +4,6 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 
 #include "ferroclimb/core/skew.h"
 
@@ -107,20 +106,25 @@ void BaseEkf::propagate(const ImuMeasurement& imu, double dt) {
   q_ = (q_ * expQuaternion(w * dt)).normalized();
   w_ = w;
 
-  // P ← Φ P Φᵀ + Q with Φ = I + F dt: Φ P Φᵀ = P + dt (F P + (F P)ᵀ) + dt² F (F P)ᵀ. F has
-  // rows only in the p, v and θ blocks: δṗ = δv, δv̇ = −R [a]× δθ − R δb_a,
-  // δθ̇ = −[ω]× δθ − δb_g.
+  // P ← Φ P Φᵀ + Q with Φ = I + F dt: Φ P Φᵀ = P + dt (F P + (F P)ᵀ) + dt² F P Fᵀ. F has
+  // rows only in the p, v and θ blocks (δṗ = δv, δv̇ = −R [a]× δθ − R δb_a,
+  // δθ̇ = −[ω]× δθ − δb_g), so F P is its first nine rows A and F P Fᵀ = F Aᵀ its top-left 9 × 9.
   const Eigen::Matrix3d Ra = -R * skew(a), Wx = -skew(w);
-  const auto applyF = [&](const Matrix& X) {
-    Matrix Y = Matrix::Zero();
-    Y.middleRows<3>(kP) = X.middleRows<3>(kV);
-    Y.middleRows<3>(kV) = Ra * X.middleRows<3>(kTheta) - R * X.middleRows<3>(kBa);
-    Y.middleRows<3>(kTheta) = Wx * X.middleRows<3>(kTheta) - X.middleRows<3>(kBg);
-    return Y;
-  };
-  const Matrix FP = applyF(P_);
-  const Matrix FPt = FP.transpose();
-  P_ += dt * (FP + FPt) + (dt * dt) * applyF(FPt);
+  Eigen::Matrix<double, 9, kDim> A;
+  A.middleRows<3>(kP) = P_.middleRows<3>(kV);
+  A.middleRows<3>(kV).noalias() = Ra.lazyProduct(P_.middleRows<3>(kTheta));
+  A.middleRows<3>(kV).noalias() -= R.lazyProduct(P_.middleRows<3>(kBa));
+  A.middleRows<3>(kTheta).noalias() = Wx.lazyProduct(P_.middleRows<3>(kTheta));
+  A.middleRows<3>(kTheta) -= P_.middleRows<3>(kBg);
+  Eigen::Matrix<double, 9, 9> B;
+  B.middleRows<3>(kP) = A.middleCols<3>(kV).transpose();
+  B.middleRows<3>(kV).noalias() = Ra.lazyProduct(A.middleCols<3>(kTheta).transpose());
+  B.middleRows<3>(kV).noalias() -= R.lazyProduct(A.middleCols<3>(kBa).transpose());
+  B.middleRows<3>(kTheta).noalias() = Wx.lazyProduct(A.middleCols<3>(kTheta).transpose());
+  B.middleRows<3>(kTheta) -= A.middleCols<3>(kBg).transpose();
+  P_.topRows<9>() += dt * A;
+  P_.leftCols<9>() += dt * A.transpose();
+  P_.topLeftCorner<9, 9>() += (dt * dt) * B;
   const auto addNoise = [&](int block, double density) {
     P_.block<3, 3>(block, block).diagonal().array() += density * density * dt;
   };
@@ -132,19 +136,25 @@ void BaseEkf::propagate(const ImuMeasurement& imu, double dt) {
 }
 
 template <int Rows>
-double BaseEkf::correct(const Eigen::Matrix<double, Rows, 1>& y,
-                        const Eigen::Matrix<double, Rows, kDim>& H,
+double BaseEkf::correct(const Eigen::Matrix<double, Rows, 1>& y, const Jacobian<Rows>& H,
                         const Eigen::Matrix<double, Rows, Rows>& Rm, double gate) {
-  const Eigen::Matrix<double, kDim, Rows> PHt = P_ * H.transpose();
-  const Eigen::Matrix<double, Rows, Rows> S = H * PHt + Rm;
+  // P Hᵀ and H P Hᵀ from H's nonzero blocks only; coefficient-wise products (at these sizes
+  // Eigen's blocked matrix product spends more on packing than on arithmetic).
+  Eigen::Matrix<double, kDim, Rows> PHt = Eigen::Matrix<double, kDim, Rows>::Zero();
+  for (int k = 0; k < H.blocks; ++k) {
+    PHt.noalias() += P_.template middleCols<3>(H.col[k]).lazyProduct(H.block[k].transpose());
+  }
+  Eigen::Matrix<double, Rows, Rows> S = Rm;
+  for (int k = 0; k < H.blocks; ++k) {
+    S.noalias() += H.block[k].lazyProduct(PHt.template middleRows<3>(H.col[k]));
+  }
   const Eigen::Matrix<double, Rows, Rows> S_inv = S.inverse();
   const double nis = y.dot(S_inv * y);
   if (!std::isfinite(nis)) return nis;
   if (gate > 0.0 && nis > gate) return nis;
-  const Eigen::Matrix<double, kDim, Rows> K = PHt * S_inv;
+  const Eigen::Matrix<double, kDim, Rows> K = PHt.lazyProduct(S_inv);
   inject(K * y);
-  P_ -= K * PHt.transpose();
-  P_ = 0.5 * (P_ + P_.transpose()).eval();
+  P_.noalias() -= K.lazyProduct(PHt.transpose());
   return nis;
 }
 
@@ -178,8 +188,6 @@ bool BaseEkf::forceHolds(Leg leg, const RobotMeasurement& m, const EkfFoot& foot
 }
 
 bool BaseEkf::update(const RobotMeasurement& m, const std::array<EkfFoot, kNumLegs>& feet) {
-  timespec cpu_start{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_start);
   if (!started_) return false;
   const double dt = m.time_s - t_;
   if (!(dt > 0.0) || !std::isfinite(dt)) return false;
@@ -241,10 +249,10 @@ bool BaseEkf::update(const RobotMeasurement& m, const std::array<EkfFoot, kNumLe
     if (!refused) {
       const Eigen::Matrix3d Rt = q_.toRotationMatrix().transpose();
       const Eigen::Vector3d h = Rt * (pf_[i] - p_);
-      Eigen::Matrix<double, 3, kDim> H = Eigen::Matrix<double, 3, kDim>::Zero();
-      H.block<3, 3>(0, kP) = -Rt;
-      H.block<3, 3>(0, kTheta) = skew(h);
-      H.block<3, 3>(0, f) = Rt;
+      Jacobian<3> H;
+      H.add(kP, -Rt);
+      H.add(kTheta, skew(h));
+      H.add(f, Rt);
       const Eigen::Matrix3d Rm = sk2 * Eigen::Matrix3d::Identity() + sq2 * J * J.transpose();
       kinematic_nis = correct<3>(r - h, H, Rm, config_.gate_chi2);
       if (!(kinematic_nis <= config_.gate_chi2)) {
@@ -258,10 +266,10 @@ bool BaseEkf::update(const RobotMeasurement& m, const std::array<EkfFoot, kNumLe
       const Eigen::Vector3d u = Rt * v_;
       const Eigen::Vector3d z = -m.imu.w_base_rad_s.cross(r) - J * dq;
       const Eigen::Vector3d h = u - bg_.cross(r);
-      Eigen::Matrix<double, 3, kDim> H = Eigen::Matrix<double, 3, kDim>::Zero();
-      H.block<3, 3>(0, kV) = Rt;
-      H.block<3, 3>(0, kTheta) = skew(u);
-      H.block<3, 3>(0, kBg) = skew(r);
+      Jacobian<3> H;
+      H.add(kV, Rt);
+      H.add(kTheta, skew(u));
+      H.add(kBg, skew(r));
       const Eigen::Matrix3d rx = skew(r);
       const Eigen::Matrix3d Rm = sfv2 * Eigen::Matrix3d::Identity() + sdq2 * J * J.transpose() +
                                  sw * sw * rx * rx.transpose();
@@ -277,8 +285,8 @@ bool BaseEkf::update(const RobotMeasurement& m, const std::array<EkfFoot, kNumLe
       const Eigen::Vector3d n = foot.n_world.normalized();
       Eigen::Matrix<double, 1, 1> y;
       y << foot_length - n.dot(pf_[i] - foot.p_world_face);
-      Eigen::Matrix<double, 1, kDim> H = Eigen::Matrix<double, 1, kDim>::Zero();
-      H.block<1, 3>(0, f) = n.transpose();
+      Jacobian<1> H;
+      H.add(f, n.transpose());
       Eigen::Matrix<double, 1, 1> Rm;
       Rm << config_.surface_noise_m * config_.surface_noise_m;
       correct<1>(y, H, Rm, /*gate: chi-square 1 dof, p = 0.999*/ 10.83);
@@ -297,10 +305,7 @@ bool BaseEkf::update(const RobotMeasurement& m, const std::array<EkfFoot, kNumLe
       refused_since_[i] = -1.0;
     }
   }
-  timespec cpu_end{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_end);
-  stats_.last_update_us = 1e6 * static_cast<double>(cpu_end.tv_sec - cpu_start.tv_sec) +
-                          1e-3 * static_cast<double>(cpu_end.tv_nsec - cpu_start.tv_nsec);
+  P_ = 0.5 * (P_ + P_.transpose()).eval();
   return true;
 }
 
@@ -326,16 +331,20 @@ bool BaseEkf::updatePlane(const PlaneObservation& plane) {
   const Eigen::Vector3d b2 = h_n.cross(b1);
   Eigen::Matrix<double, 3, 1> y;
   y << b1.dot(z_n - h_n), b2.dot(z_n - h_n), plane.d_camera - h_d;
-  Eigen::Matrix<double, 3, kDim> H = Eigen::Matrix<double, 3, kDim>::Zero();
   const Eigen::Matrix3d dn_dtheta = R_bc.transpose() * skew(u);
-  H.block<1, 3>(0, kTheta) = b1.transpose() * dn_dtheta;
-  H.block<1, 3>(1, kTheta) = b2.transpose() * dn_dtheta;
-  H.block<1, 3>(2, kP) = n_w.transpose();
-  H.block<1, 3>(2, kTheta) = -n_w.transpose() * R * skew(t_bc);
+  Eigen::Matrix3d H_theta, H_p = Eigen::Matrix3d::Zero();
+  H_theta.row(0) = b1.transpose() * dn_dtheta;
+  H_theta.row(1) = b2.transpose() * dn_dtheta;
+  H_theta.row(2) = -n_w.transpose() * R * skew(t_bc);
+  H_p.row(2) = n_w.transpose();
+  Jacobian<3> H;
+  H.add(kP, H_p);
+  H.add(kTheta, H_theta);
   Eigen::Matrix3d Rm = Eigen::Matrix3d::Zero();
   Rm(0, 0) = Rm(1, 1) = plane.sigma_normal_rad * plane.sigma_normal_rad;
   Rm(2, 2) = plane.sigma_offset_m * plane.sigma_offset_m;
   const double nis = correct<3>(y, H, Rm, config_.gate_chi2);
+  P_ = 0.5 * (P_ + P_.transpose()).eval();
   if (nis <= config_.gate_chi2) {
     ++stats_.planes_used;
     return true;
@@ -356,17 +365,18 @@ void BaseEkf::anchor(Leg leg, const RobotMeasurement& m) {
   // δp_f = δp − R [r]× δθ + R (J δq + kinematic error).
   P_.middleRows<3>(f).setZero();
   P_.middleCols<3>(f).setZero();
-  Eigen::Matrix<double, 3, kDim> A = Eigen::Matrix<double, 3, kDim>::Zero();
-  A.block<3, 3>(0, kP) = Eigen::Matrix3d::Identity();
-  A.block<3, 3>(0, kTheta) = -R * skew(r);
-  const Eigen::Matrix<double, 3, kDim> AP = A * P_;
+  // A = ∂δp_f/∂δx is I in the δp block and −R [r]× in the δθ block: A P from those rows of P.
+  const Eigen::Matrix3d A_theta = -R * skew(r);
+  Eigen::Matrix<double, 3, kDim> AP = P_.middleRows<3>(kP);
+  AP.noalias() += A_theta.lazyProduct(P_.middleRows<3>(kTheta));
   const Eigen::Matrix3d J = kin.jacobian(q);
   const Eigen::Matrix3d noise =
       config_.kinematics_noise_m * config_.kinematics_noise_m * Eigen::Matrix3d::Identity() +
       config_.encoder_noise_rad * config_.encoder_noise_rad * R * J * J.transpose() * R.transpose();
   P_.middleRows<3>(f) = AP;
   P_.middleCols<3>(f) = AP.transpose();
-  P_.block<3, 3>(f, f) = AP * A.transpose() + noise;
+  P_.block<3, 3>(f, f) =
+      AP.middleCols<3>(kP) + AP.middleCols<3>(kTheta) * A_theta.transpose() + noise;
 }
 
 }  // namespace ferroclimb

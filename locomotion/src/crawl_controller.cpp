@@ -983,7 +983,7 @@ const ControllerTelemetry& CrawlController::update(const RobotMeasurement& m,
       tel.estimator_gate_refusals += stats.rejected_updates[i];
       tel.estimator_force_refusals += stats.force_refusals[i];
     }
-    tel.estimator_update_us = stats.last_update_us;
+    tel.estimator_update_us = d.estimator.lastUpdate_us();
     Eigen::Vector3d n = Eigen::Vector3d::Zero();
     for (const EkfFoot& f : feet) {
       if (f.fixed) n += f.n_world;

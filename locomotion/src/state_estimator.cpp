@@ -1,6 +1,17 @@
 #include "ferroclimb/locomotion/state_estimator.h"
 
+#include <ctime>
+
 namespace ferroclimb {
+namespace {
+
+double threadCpu_us() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
+}
+
+}  // namespace
 
 const char* toString(BaseStateSource source) {
   switch (source) {
@@ -25,6 +36,7 @@ void StateEstimator::reset(const RobotMeasurement& m,
 
 const BaseEstimate& StateEstimator::update(const RobotMeasurement& m,
                                            const std::array<EkfFoot, kNumLegs>& feet) {
+  const double cpu_start_us = threadCpu_us();
   last_ = m;
   for (Leg leg : kAllLegs) {
     const int i = index(leg);
@@ -39,6 +51,7 @@ const BaseEstimate& StateEstimator::update(const RobotMeasurement& m,
     estimate_.v_world_base = ekf_.velocity();
     estimate_.w_base = ekf_.angularVelocity();
     own_pose_ = estimate_.T_world_base;
+    last_update_us_ = threadCpu_us() - cpu_start_us;
     return estimate_;
   }
   const Eigen::Matrix3d R = m.imu.q_world_base.normalized().toRotationMatrix();
@@ -62,6 +75,7 @@ const BaseEstimate& StateEstimator::update(const RobotMeasurement& m,
     estimate_.v_world_base = v_sum / n;
   }
   own_pose_ = estimate_.T_world_base;
+  last_update_us_ = threadCpu_us() - cpu_start_us;
   return estimate_;
 }
 

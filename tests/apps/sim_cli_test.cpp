@@ -156,7 +156,13 @@ TEST_F(SimCli, TheEstimatorBenchRunsEachStateAndWritesItsJson) {
   }
   EXPECT_EQ(sources, (std::set<std::string>{"truth", "estimated", "imu+legs", "legs (baseline)"}));
   EXPECT_GT(j["update_us"]["median"].get<double>(), 0.0);
+  // The filter runs in three of the four runs per scene (beside the truth too), the baseline in
+  // one.
+  EXPECT_GT(j["baseline_update_us"]["median"].get<double>(), 0.0);
+  EXPECT_EQ(j["update_us"]["updates"].get<int>(),
+            3 * j["baseline_update_us"]["updates"].get<int>());
   EXPECT_NE(r.out.find("filter update"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("leg odometry (the baseline)"), std::string::npos) << r.out;
   EXPECT_EQ(run("bench estimator --duration -1").exit_code, 2);
   EXPECT_EQ(run("bench estimator --corner-seeds 1.5").exit_code, 2);
 }

@@ -141,7 +141,8 @@ struct EstimateErrors {
   int slips_rejected = 0;         ///< feet the filter refused for long and re-anchored
   int gate_refusals = 0;          ///< foot updates (ticks) refused by the innovation gate
   int force_refusals = 0;         ///< ... by the torque check
-  std::vector<double> update_us;  ///< CPU time of each filter update
+  std::vector<double> update_us;  ///< CPU time of each estimator update (the filter, or the leg
+                                  ///< odometry with --state legs)
   /// Percentile p (0..1, linear interpolation) of update_us; 0 without updates.
   double updatePercentile_us(double p) const;
 };

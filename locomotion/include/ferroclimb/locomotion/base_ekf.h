@@ -110,7 +110,6 @@ struct BaseEkfStats {
   std::array<int, kNumLegs> slips{};             ///< feet re-anchored after refusals
   int planes_used = 0;                           ///< camera planes corrected with
   int planes_refused = 0;                        ///< ... and refused by the gate
-  double last_update_us = 0.0;                   ///< CPU time (this thread's) of the last update()
 };
 
 class BaseEkf {
@@ -156,11 +155,23 @@ class BaseEkf {
 
  private:
   void propagate(const ImuMeasurement& imu, double dt);
-  /// Standard EKF correction with a measurement of `rows` rows: residual y, Jacobian H (rows × 27,
-  /// given as dense), noise Rm. Returns the NIS; applies it only if `gate` <= 0 or NIS <= gate.
+  /// A measurement's Jacobian (rows × 27), nonzero in at most three of the error state's 3-column
+  /// blocks: each block's first column and its rows × 3 entries.
   template <int Rows>
-  double correct(const Eigen::Matrix<double, Rows, 1>& y,
-                 const Eigen::Matrix<double, Rows, kDim>& H,
+  struct Jacobian {
+    std::array<int, 3> col{};
+    std::array<Eigen::Matrix<double, Rows, 3>, 3> block;
+    int blocks = 0;
+    void add(int first_col, const Eigen::Matrix<double, Rows, 3>& h) {
+      col[blocks] = first_col;
+      block[blocks++] = h;
+    }
+  };
+  /// Standard EKF correction with a measurement of `rows` rows: residual y, Jacobian H, noise Rm.
+  /// Returns the NIS; applies it only if `gate` <= 0 or NIS <= gate. P stays symmetric to
+  /// rounding; update() symmetrises it once per tick.
+  template <int Rows>
+  double correct(const Eigen::Matrix<double, Rows, 1>& y, const Jacobian<Rows>& H,
                  const Eigen::Matrix<double, Rows, Rows>& Rm, double gate);
   void inject(const Vector& dx);
   bool forceHolds(Leg leg, const RobotMeasurement& m, const EkfFoot& foot) const;

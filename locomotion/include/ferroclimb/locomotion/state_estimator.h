@@ -61,6 +61,9 @@ class StateEstimator {
   const BaseEkf& filter() const { return ekf_; }
   /// The ankle of `leg` in the world by the current estimate and its measured joints.
   Eigen::Vector3d ankle_world(Leg leg) const;
+  /// CPU time (this thread's) of the last update(), µs: the filter's propagation and every foot's
+  /// corrections (kEkf), or the leg odometry's (kLegOdometry).
+  double lastUpdate_us() const { return last_update_us_; }
 
  private:
   const RobotModel* robot_;
@@ -70,6 +73,7 @@ class StateEstimator {
   RobotMeasurement last_;
   BaseEstimate estimate_;
   Eigen::Isometry3d own_pose_ = Eigen::Isometry3d::Identity();
+  double last_update_us_ = 0.0;
 };
 
 }  // namespace ferroclimb
