@@ -71,13 +71,12 @@ TEST(CrawlOnTheEstimate, TheImuAndLegsAloneDriftUnderOnePercentOnAWall) {
   EXPECT_LT(r.estimate.drift_per_m, 0.01);
 }
 
-// The planner's corner plans walked on the estimate: no fall, the estimate within its bounds,
-// and the goal wherever the same walk on the truth reaches it (wall_to_ceiling 3 ends in a
-// foot_slip hold on both).
-class CornerOnTheEstimate : public ::testing::TestWithParam<std::tuple<const char*, int, bool>> {};
+// The planner's corner plans walked on the estimate: no fall, the goal, the estimate within its
+// bounds.
+class CornerOnTheEstimate : public ::testing::TestWithParam<std::tuple<const char*, int>> {};
 
 TEST_P(CornerOnTheEstimate, WalksThePlannersPlanWithoutAFall) {
-  const auto [name, seed, to_goal] = GetParam();
+  const auto [name, seed] = GetParam();
   const Scene scene = stored(name);
   const SceneMesh mesh(scene);
   const SurfaceMap map = SurfaceMap::fromScene(mesh, robot().adhesion());
@@ -90,22 +89,17 @@ TEST_P(CornerOnTheEstimate, WalksThePlannersPlanWithoutAFall) {
   options.plan = planned.plan;
   const SimRunResult r = runSimulation(scene, robot(), options);
   EXPECT_FALSE(r.fell) << r.failure;
-  if (to_goal) {
-    EXPECT_TRUE(r.goal_reached) << r.failure;
-    EXPECT_EQ(r.mpc_failures, 0);
-  }
+  EXPECT_TRUE(r.goal_reached) << r.failure;
+  EXPECT_EQ(r.mpc_failures, 0);
   expectEstimateBounded(r, std::string(name) + " " + std::to_string(seed));
 }
 
-INSTANTIATE_TEST_SUITE_P(Corners, CornerOnTheEstimate,
-                         ::testing::Values(std::make_tuple("ground_to_wall", 2, true),
-                                           std::make_tuple("ground_to_wall", 3, true),
-                                           std::make_tuple("wall_to_ceiling", 2, true),
-                                           std::make_tuple("wall_to_ceiling", 3, false),
-                                           std::make_tuple("ceiling_to_wall", 2, true),
-                                           std::make_tuple("ceiling_to_wall", 3, true),
-                                           std::make_tuple("wall_to_ground", 2, true),
-                                           std::make_tuple("wall_to_ground", 3, true)));
+INSTANTIATE_TEST_SUITE_P(
+    Corners, CornerOnTheEstimate,
+    ::testing::Values(std::make_tuple("ground_to_wall", 2), std::make_tuple("ground_to_wall", 3),
+                      std::make_tuple("wall_to_ceiling", 2), std::make_tuple("wall_to_ceiling", 3),
+                      std::make_tuple("ceiling_to_wall", 2), std::make_tuple("ceiling_to_wall", 3),
+                      std::make_tuple("wall_to_ground", 2), std::make_tuple("wall_to_ground", 3)));
 
 }  // namespace
 }  // namespace ferroclimb
