@@ -2,7 +2,7 @@
 // [--latency measured|fixed] [--time-limit S] --out DIR: an autonomous climb in the simulation —
 // the robot's own camera, map, receding-horizon planning and MPC in one loop, from an empty map.
 // DIR gets report.json (ARCHITECTURE.md keys), trace.csv, executed_plan.json, the executed
-// footholds over the perceived map (climb_net.png), the final map (map.png), a strip of the frames
+// footholds over the perceived map (climb_net.png), the final map (map.ot, drawn in map.png), a strip of the frames
 // taken (frames.png) and the plots of the walk.
 
 #include <cstdio>
@@ -164,6 +164,8 @@ void runClimbCommand(const ClimbArgs& args) {
   map_options.title = "climb " + scene.name + ": the perceived map at the end";
   writeMapImage(*result.map, folder.file("map.png"), map_options);
   pictures.push_back("map.png");
+  // The perceived map itself, as `map` and `run` write it: `plan --map` replans on it offline.
+  result.map->save(folder.file("map.ot"));
   if (!result.strip.empty()) {
     std::vector<RgbImage> images;
     std::vector<std::string> captions;

@@ -64,6 +64,10 @@ TEST_F(ClimbCli, ClimbsTheWallFromAnEmptyMapAndWritesTheReportAndPictures) {
   const Result check =
       run("plan --check " + path("out/executed_plan.json") + " --scene wall --goal near");
   EXPECT_EQ(check.exit_code, 0) << check.err << check.out;
+  // The perceived map as `map` writes one: `plan --map` replans on it (the wall seen is enough).
+  const Result replan = run("plan --scene wall --goal near --map " + path("out/map.ot") +
+                            " --out " + path("replan.json"));
+  EXPECT_EQ(replan.exit_code, 0) << replan.err << replan.out;
   for (const char* f :
        {"map.png", "climb_net.png", "frames.png", "contact_forces.png", "body_trajectory.png"}) {
     EXPECT_GT(pngSize(path(std::string("out/") + f)).first, 0) << f;
