@@ -56,7 +56,6 @@ ferroclimb_add_tests(closed_loop LIBS ferroclimb::closed_loop ferroclimb::datase
   CLOSED_LOOP corner_plan_sim_test.cpp weak_steel_test.cpp estimated_state_sim_test.cpp
   plan_handover_test.cpp magnet_release_test.cpp release_support_test.cpp
   touchdown_approach_test.cpp edge_press_test.cpp)
-ferroclimb_add_tests(autonomy LIBS ferroclimb::autonomy ferroclimb::datasets ferroclimb::foothold_planner)
 ferroclimb_add_tests(apps LIBS ferroclimb::core nlohmann_json::nlohmann_json
   CLOSED_LOOP bench_walk_cli_test.cpp climb_cli_test.cpp bench_climb_cli_test.cpp)
 

@@ -38,23 +38,6 @@ void capsuleBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r, do
 
 }  // namespace
 
-bool stanceStandsOverItsFeet(const PlanStance& stance, double nominal_height_m, double max_tilt_rad,
-                             double height_band) {
-  Eigen::Vector3d n = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
-  for (const Foothold& f : stance.feet) {
-    n += f.n_world.normalized();
-    c += 0.25 * f.p_world;
-  }
-  if (!(n.norm() > 1e-6)) return false;
-  n.normalize();
-  for (const Foothold& f : stance.feet) {
-    if (f.n_world.normalized().dot(n) < std::cos(30.0 * M_PI / 180.0)) return false;
-  }
-  const Eigen::Isometry3d& T = stance.T_world_base;
-  if (T.linear().col(2).dot(n) < std::cos(max_tilt_rad)) return false;
-  return std::abs(n.dot(T.translation() - c) - nominal_height_m) <= height_band * nominal_height_m;
-}
-
 const char* toString(AgentLatency latency) {
   return latency == AgentLatency::kFixed ? "fixed" : "measured";
 }
@@ -207,8 +190,8 @@ struct ClimbAgent::Impl {
       if (!v.hasNormal() || v.plane_id < 0) continue;
       // Its free side faces the robot (not the far face of a plate).
       if (v.n_world.dot(p_body - v.surface_point_world) <= 0.0) continue;
-      for (double standoff : config.target_standoffs) {
-        const Eigen::Vector3d body = v.surface_point_world + standoff * h * v.n_world;
+      for (double standoff : {h, 1.5 * h, 2.0 * h}) {
+        const Eigen::Vector3d body = v.surface_point_world + standoff * v.n_world;
         if ((body - p_body).norm() > r) continue;
         const double to_goal = (goal.position_world - body).norm();
         if (to_goal > now_to_goal - config.min_progress_m) continue;
@@ -251,11 +234,6 @@ struct ClimbAgent::Impl {
       if (static_cast<int>(out.size()) >= config.targets_per_plan) break;
     }
     return out;
-  }
-
-  bool restartable(const PlanStance& stance) const {
-    return stanceStandsOverItsFeet(stance, robot.nominalHeight_m(), config.restart_max_tilt_rad,
-                                   config.restart_height_band);
   }
 
   /// The feet's quality and surface from the map (frames since the plan that chose them).
@@ -337,17 +315,7 @@ struct ClimbAgent::Impl {
       const int whole_limit = config.segment_steps + 2;
       pending_to_goal_end = record.to_goal && !record.partial && record.steps <= whole_limit;
       if (!pending_to_goal_end) {
-        const int n = static_cast<int>(p.steps.size());
-        const int first = std::min(config.segment_steps, n);
-        int keep = first;
-        while (keep < n && !restartable(p.stances[keep])) ++keep;
-        // A partial sequence stops short of its target wherever its search did: rather than end
-        // there, it ends at its last stance within the segment that a plan can start from (none:
-        // it is not walked).
-        if (record.partial && !restartable(p.stances[keep])) {
-          keep = first;
-          while (keep > 0 && !restartable(p.stances[keep])) --keep;
-        }
+        const int keep = std::min<int>(config.segment_steps, p.steps.size());
         p.steps.resize(keep);
         p.stances.resize(keep + 1);
         p.T_world_base_final = p.stances.back().T_world_base;
@@ -502,11 +470,7 @@ ClimbAgent::ClimbAgent(const RobotModel& robot, const ClimbAgentConfig& config,
       config.replan_steps_left < 0 || !(config.horizon_m > 0.0) || config.max_failed_plans < 1 ||
       config.targets_per_plan < 1 || config.max_target_checks < 1 || config.min_partial_steps < 1 ||
       !(config.fixed_frame_latency_s > 0.0) || !(config.fixed_plan_latency_s > 0.0) ||
-      !std::isfinite(config.fixed_frame_latency_s) || !std::isfinite(config.fixed_plan_latency_s) ||
-      !(config.restart_max_tilt_rad > 0.0) || !(config.restart_height_band > 0.0) ||
-      config.target_standoffs.empty() ||
-      std::any_of(config.target_standoffs.begin(), config.target_standoffs.end(),
-                  [](double s) { return !(s > 0.0) || !std::isfinite(s); })) {
+      !std::isfinite(config.fixed_frame_latency_s) || !std::isfinite(config.fixed_plan_latency_s)) {
     throw InputError("climb: the agent's periods, counts and horizon must be positive");
   }
 }

@@ -57,15 +57,6 @@ struct ClimbGoal {
 };
 
 /// How long the agent's jobs take in simulated time.
-/// Whether a plan can start from this stance: its four feet on one surface (normals within 30° of
-/// their mean) and the body standing over them — its normal within max_tilt_rad of theirs, its
-/// base height above their centroid within height_band × nominal_height_m of the nominal. The
-/// foothold planner's search is made for such stances; from the middle of a corner transition
-/// (the body tilted into the corner, or pulled off the surface toward the next one) it rarely
-/// finds a way on, even on the true surfaces.
-bool stanceStandsOverItsFeet(const PlanStance& stance, double nominal_height_m, double max_tilt_rad,
-                             double height_band);
-
 enum class AgentLatency {
   /// Each job delivers after its CPU time (the thread's): honest, but a run on a slower or busier
   /// machine walks differently.
@@ -90,12 +81,6 @@ struct ClimbAgentConfig {
   /// Frames fused, standing, before the first plan.
   int look_frames = 2;
   int segment_steps = 4;
-  /// A segment ends only at a stance the next plan can start from: all four feet on one surface
-  /// (normals within 30° of their mean) and the body standing over them (its normal within
-  /// restart_max_tilt_rad of theirs, its height within restart_height_band of the nominal);
-  /// otherwise it goes on to the first such stance of the plan, or to the plan's end.
-  double restart_max_tilt_rad = 0.35;
-  double restart_height_band = 0.4;
   int replan_steps_left = 2;
   double horizon_m = 0.8;
   /// The goal's surface is seen when this many surface voxels (adhesive, normal within 30° of
@@ -103,10 +88,6 @@ struct ClimbAgentConfig {
   /// the nominal body height along its normal).
   int goal_seen_voxels = 20;
   double goal_seen_radius_m = 0.25;
-  /// Intermediate targets stand off a seen surface voxel along its normal by these multiples of
-  /// the nominal height (farther than nominal: near a corner the body stands tilted between the
-  /// two surfaces).
-  std::vector<double> target_standoffs = {1.0, 1.5, 2.0};
   /// Intermediate targets this much closer to the goal than the body at least.
   double min_progress_m = 0.1;
   /// Intermediate targets tried per planning job (the best ones, this far apart at least).
