@@ -2,8 +2,8 @@
 // [--latency measured|fixed] [--time-limit S] --out DIR: an autonomous climb in the simulation —
 // the robot's own camera, map, receding-horizon planning and MPC in one loop, from an empty map.
 // DIR gets report.json (ARCHITECTURE.md keys), trace.csv, executed_plan.json, the executed
-// footholds over the perceived map (climb_net.png), the final map (map.ot, drawn in map.png), a strip of the frames
-// taken (frames.png) and the plots of the walk.
+// footholds over the perceived map (climb_net.png), the final map (map.ot, drawn in map.png), a
+// strip of the frames taken (frames.png) and the plots of the walk.
 
 #include <cstdio>
 #include <filesystem>

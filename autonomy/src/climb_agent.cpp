@@ -1,7 +1,5 @@
 #include "ferroclimb/autonomy/climb_agent.h"
 
-#include <time.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -10,16 +8,11 @@
 #include "cell_key.h"
 #include "ferroclimb/closed_loop/sim_run.h"
 #include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/thread_cpu_time.h"
 #include "ferroclimb/locomotion/crawl_controller.h"
 
 namespace ferroclimb {
 namespace {
-
-double threadCpu_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 /// The oriented box around a capsule from a to b of radius r, grown by `margin` (world).
 void capsuleBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r, double margin,

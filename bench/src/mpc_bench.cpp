@@ -9,7 +9,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <string>
@@ -19,6 +18,7 @@
 #include "ferroclimb/closed_loop/sim_run.h"
 #include "ferroclimb/core/errors.h"
 #include "ferroclimb/core/robot_model.h"
+#include "ferroclimb/core/thread_cpu_time.h"
 #include "ferroclimb/locomotion/mpc.h"
 #include "ferroclimb/locomotion/mpc_reference.h"
 
@@ -50,11 +50,7 @@ double percentile(std::vector<double> v, double q) {
 }
 
 // CPU time of this thread: what one solve costs on one core, whatever else the machine runs.
-double threadCpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
-}
+double threadCpu_ms() { return 1e3 * threadCpu_s(); }
 
 double mean(const std::vector<double>& v) {
   double s = 0.0;

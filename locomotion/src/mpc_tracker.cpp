@@ -3,10 +3,10 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 #include <limits>
 
 #include "ferroclimb/core/errors.h"
+#include "ferroclimb/core/thread_cpu_time.h"
 
 namespace ferroclimb {
 
@@ -19,12 +19,6 @@ Eigen::Vector3d swingStart(const GaitSchedule& schedule, Leg leg, double t_s) {
 }
 
 // CPU time of this thread: what the solve costs on one core, whatever else the machine runs.
-double threadCpu_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 // In simulated time the MPC runs without its wall-clock guard: the tracker applies the guard to
 // the latency, and the solve's iterations do not depend on the machine's load.
 MpcConfig withoutWallClockGuard(MpcConfig config, MpcLatency latency) {

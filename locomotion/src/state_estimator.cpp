@@ -1,17 +1,8 @@
 #include "ferroclimb/locomotion/state_estimator.h"
 
-#include <ctime>
+#include "ferroclimb/core/thread_cpu_time.h"
 
 namespace ferroclimb {
-namespace {
-
-double threadCpu_us() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
-}
-
-}  // namespace
 
 const char* toString(BaseStateSource source) {
   switch (source) {
@@ -36,7 +27,7 @@ void StateEstimator::reset(const RobotMeasurement& m,
 
 const BaseEstimate& StateEstimator::update(const RobotMeasurement& m,
                                            const std::array<EkfFoot, kNumLegs>& feet) {
-  const double cpu_start_us = threadCpu_us();
+  const double cpu_start_s = threadCpu_s();
   last_ = m;
   for (Leg leg : kAllLegs) {
     const int i = index(leg);
@@ -51,7 +42,7 @@ const BaseEstimate& StateEstimator::update(const RobotMeasurement& m,
     estimate_.v_world_base = ekf_.velocity();
     estimate_.w_base = ekf_.angularVelocity();
     own_pose_ = estimate_.T_world_base;
-    last_update_us_ = threadCpu_us() - cpu_start_us;
+    last_update_us_ = 1e6 * (threadCpu_s() - cpu_start_s);
     return estimate_;
   }
   const Eigen::Matrix3d R = m.imu.q_world_base.normalized().toRotationMatrix();
@@ -75,7 +66,7 @@ const BaseEstimate& StateEstimator::update(const RobotMeasurement& m,
     estimate_.v_world_base = v_sum / n;
   }
   own_pose_ = estimate_.T_world_base;
-  last_update_us_ = threadCpu_us() - cpu_start_us;
+  last_update_us_ = 1e6 * (threadCpu_s() - cpu_start_s);
   return estimate_;
 }
 
